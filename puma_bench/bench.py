@@ -25,47 +25,14 @@ import pinocchio as pin
 
 from .paths import load_group
 from .scenario import Scenario, load_scenario
-from .simulation import SimResult, closed_loop, friction_torque, initial_state, rk4_step, split_gains
+from .simulation import RowDynamics, SimResult, closed_loop
 
 
 def loop_closed_loop(scenario: Scenario, X: np.ndarray) -> SimResult:
-    """The closed loop of simulation.closed_loop, one individual at a time with pin.rnea / pin.aba
-    (the naive baseline: same algorithm, same stage order, no batching)."""
-    sc = scenario
-    n, N = sc.n_joints, X.shape[0]
-    kp_all, kd_all = split_gains(np.asarray(X, dtype=float), n)
-    cm, pm = sc.controller_model, sc.plant_model
-    cd, pd = cm.createData(), pm.createData()
-    ref, limit, h = sc.reference, sc.torque_limit, sc.dt / sc.substeps
-    q0, _ = initial_state(sc, 1)
-    iae = np.zeros((N, n))
-    diverged = np.zeros(N, dtype=bool)
-    for i in range(N):
-        kp, kd = kp_all[i], kd_all[i]
-
-        def control(t, q, v):
-            qd, vd, ad = ref(t)
-            tau = pin.rnea(cm, cd, q, v, ad + kd * (vd - v) + kp * (qd - q))
-            return tau if limit is None else np.clip(tau, -limit, limit)
-
-        def accel(t, q, v, tau_held):
-            tau = control(t, q, v) if tau_held is None else tau_held
-            return pin.aba(pm, pd, q, v, tau + friction_torque(sc, v))
-
-        q, v = q0[0].copy(), np.zeros(n)
-        with np.errstate(all="ignore"):
-            for k in range(sc.n_samples):
-                t0 = k * sc.dt
-                tau_held = control(t0, q, v) if sc.control == "zoh" else None
-                for j in range(sc.substeps):
-                    q, v = rk4_step(accel, t0 + j * h, q, v, h, tau_held)
-                qd, vd, _ = ref((k + 1) * sc.dt)
-                if not (np.isfinite(q).all() and np.isfinite(v).all() and (np.abs(q) <= sc.q_max).all()):
-                    diverged[i] = True
-                    q, v = qd.copy(), vd.copy()
-                iae[i] += np.abs(qd - q)
-    iae[diverged] = sc.penalty
-    return SimResult(iae, diverged)
+    """The naive baseline: the one closed loop (``simulation.closed_loop``), one individual at a time,
+    with pin.rnea / pin.aba per call (``RowDynamics``): same algorithm, same numbers, no batching."""
+    runs = [closed_loop(scenario, X[i:i + 1], dynamics=RowDynamics) for i in range(X.shape[0])]
+    return SimResult(np.vstack([r.iae for r in runs]), np.concatenate([r.diverged for r in runs]))
 
 
 def _best_time(fn, repeats: int) -> float:

@@ -149,6 +149,8 @@ def _scenario_reason(sc: Scenario) -> str | None:
             return f"{what} model: {reason}"
     if sc.controller_model.nv != sc.plant_model.nv:
         return "plant and controller models have different numbers of joints"
+    if sc.delay_periods > MAX_DELAY:
+        return f"delay_periods = {sc.delay_periods} > {MAX_DELAY} (the kernel's hold buffer)"
     return None
 
 
@@ -322,7 +324,11 @@ F_TH = 79      # 1  held torque (zoh)
 F_KP = 80      # 1  gains
 F_KD = 81      # 1
 F_IAE = 82     # 1
-NF = 83
+F_QP = 83      # 1  measured angle at the previous sample (backward-difference velocity)
+F_TC = 84      # 1  torque computed at this sample (applied delay_periods later)
+F_TB = 85      # MAX_DELAY  hold buffer: torques computed at the last delay_periods samples, oldest first
+MAX_DELAY = 4  # periods; longer delays run on the Pinocchio path (supports() says so)
+NF = F_TB + MAX_DELAY
 
 
 @njit(**_INL)
@@ -694,8 +700,8 @@ def aba_batch(tables: Tables, q, v, tau) -> np.ndarray:
 # The closed loop
 # ----------------------------------------------------------------------------------------------
 # scalar parameters
-P_DT, P_TF, P_EPS, P_QMAX, P_PENALTY, P_NSAMP, P_SUB, P_ZOH, P_FRIC = range(9)
-N_PAR = 9
+P_DT, P_TF, P_EPS, P_QMAX, P_PENALTY, P_NSAMP, P_SUB, P_ZOH, P_FRIC, P_DELAY, P_VDIFF, P_RES = range(12)
+N_PAR = 12
 # per-joint parameters
 J_Q0, J_QI, J_QF, J_LIM, J_VISC, J_FA, J_FB = range(7)
 N_JPAR = 7
@@ -730,6 +736,48 @@ def _control(W, ctab, cgrav, n, t, par, jp, row):
         for l in range(L):
             tau = W[_u(o + F_OUT * L + l)]
             W[_u(o + row * L + l)] = hi if tau > hi else (lo if tau < lo else tau)   # NaN passes, as np.clip
+
+
+@njit(**_INL)
+def _measure(W, n, par, at_rest):
+    """The controller's sample: measured angle (quantised if P_RES > 0) -> F_Q, velocity -> F_QD
+    (the state's, or the backward difference against F_QP; zero ``at_rest``), F_QP updated."""
+    res = par[P_RES]
+    inv_dt = 1.0 / par[P_DT]
+    for j in range(n):
+        o = (j + 1) * NF * L
+        if res > 0.0:
+            for l in range(L):
+                W[_u(o + F_Q * L + l)] = res * np.floor(W[_u(o + F_XQ * L + l)] / res + 0.5)
+        else:
+            for l in range(L):
+                W[_u(o + F_Q * L + l)] = W[_u(o + F_XQ * L + l)]
+        if at_rest:
+            for l in range(L):
+                W[_u(o + F_QD * L + l)] = 0.0
+                W[_u(o + F_QP * L + l)] = W[_u(o + F_Q * L + l)]
+        elif par[P_VDIFF] != 0.0:
+            for l in range(L):
+                qm = W[_u(o + F_Q * L + l)]
+                W[_u(o + F_QD * L + l)] = (qm - W[_u(o + F_QP * L + l)]) * inv_dt
+                W[_u(o + F_QP * L + l)] = qm
+        else:
+            for l in range(L):
+                W[_u(o + F_QD * L + l)] = W[_u(o + F_XV * L + l)]
+
+
+@njit(**_INL)
+def _hold_buffer_shift(W, n, delay):
+    """F_TH = oldest buffered torque; the buffer moves up by one and takes F_TC at its end."""
+    for j in range(n):
+        o = (j + 1) * NF * L
+        for l in range(L):
+            W[_u(o + F_TH * L + l)] = W[_u(o + F_TB * L + l)]
+        for d in range(delay - 1):
+            for l in range(L):
+                W[_u(o + (F_TB + d) * L + l)] = W[_u(o + (F_TB + d + 1) * L + l)]
+        for l in range(L):
+            W[_u(o + (F_TB + delay - 1) * L + l)] = W[_u(o + F_TC * L + l)]
 
 
 @njit(**_JIT)
@@ -770,6 +818,16 @@ def _simulate_block(b, X, ctab, cgrav, ptab, pgrav, par, jp, iae, diverged):
             W[_u(o + F_XV * L + l)] = 0.0
             W[_u(o + F_IAE * L + l)] = 0.0
     dt = par[P_DT]
+    delay = np.int64(par[P_DELAY])
+    if par[P_ZOH] != 0.0:  # at rest at q(0) before the start: the buffer holds the torque computed there
+        _measure(W, n, par, True)
+        if delay > 0:
+            _control(W, ctab, cgrav, n, 0.0, par, jp, F_TC)
+            for d in range(delay):
+                for j in range(n):
+                    o = (j + 1) * NF * L
+                    for l in range(L):
+                        W[_u(o + (F_TB + d) * L + l)] = W[_u(o + F_TC * L + l)]
     subs = np.int64(par[P_SUB])
     h = dt / subs
     hh = 0.5 * h
@@ -780,12 +838,10 @@ def _simulate_block(b, X, ctab, cgrav, ptab, pgrav, par, jp, iae, diverged):
     for k in range(np.int64(par[P_NSAMP])):
         t0 = k * dt
         if par[P_ZOH] != 0.0:
-            for j in range(n):
-                o = (j + 1) * NF * L
-                for l in range(L):
-                    W[_u(o + F_Q * L + l)] = W[_u(o + F_XQ * L + l)]
-                    W[_u(o + F_QD * L + l)] = W[_u(o + F_XV * L + l)]
-            _control(W, ctab, cgrav, n, t0, par, jp, F_TH)
+            _measure(W, n, par, False)
+            _control(W, ctab, cgrav, n, t0, par, jp, F_TH if delay == 0 else F_TC)
+            if delay > 0:
+                _hold_buffer_shift(W, n, delay)
         for sub in range(subs):
             t = t0 + sub * h
             # stage 1 at (q, v): k1q = v
@@ -868,6 +924,8 @@ def _parameters(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
     par[P_NSAMP], par[P_SUB] = sc.n_samples, sc.substeps
     par[P_ZOH] = 1.0 if sc.control == "zoh" else 0.0
     par[P_FRIC] = 0.0 if sc.friction is None else 1.0
+    par[P_DELAY], par[P_RES] = sc.delay_periods, sc.encoder_resolution
+    par[P_VDIFF] = 1.0 if sc.velocity == "difference" else 0.0
     jp = np.zeros((n, N_JPAR))
     ref = sc.reference
     jp[:, J_QI], jp[:, J_QF] = ref.q_initial, ref.q_final

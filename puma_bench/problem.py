@@ -8,6 +8,8 @@ is :class:`puma_bench.backends.pymoo_backend.PymooProblem`, a thin wrapper of th
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 
 from .backends.base import BatchProblem
@@ -41,10 +43,20 @@ def check_gains(X, scenario: Scenario, allow_out_of_bounds: bool = False) -> np.
         if out.any():
             rows = np.flatnonzero(out.any(1))[:5].tolist()
             raise ValueError(
-                f"gains outside the search box [{scenario.gain_lower[0]:g}, {scenario.gain_upper[0]:g}] in rows "
-                f"{rows}; pass allow_out_of_bounds=True to evaluate them anyway (e.g. the paper's Table 1)"
+                f"gains outside the search box {box_text(scenario)} in rows {rows}; pass "
+                "allow_out_of_bounds=True to evaluate them anyway (e.g. the paper's Table 1 in the paper scenario)"
             )
     return X
+
+
+def box_text(scenario: Scenario) -> str:
+    """The search box in words: ``kp in [0, 2490], kd in [0, 99.9]`` (or ``[0, 100]`` if all gains share it)."""
+    lo, hi, n = scenario.gain_lower, scenario.gain_upper, scenario.n_joints
+    if np.all(lo == lo[0]) and np.all(hi == hi[0]):
+        return f"[{lo[0]:g}, {hi[0]:g}]"
+    if np.all(lo[:n] == lo[0]) and np.all(hi[:n] == hi[0]) and np.all(lo[n:] == lo[n]) and np.all(hi[n:] == hi[n]):
+        return f"kp in [{lo[0]:g}, {hi[0]:g}], kd in [{lo[n]:g}, {hi[n]:g}]"
+    return f"[{', '.join(f'{a:g}..{b:g}' for a, b in zip(lo, hi))}]"
 
 
 def simulate(X, scenario="realistic", *, evaluator: str = "numba", record: bool = False,
@@ -86,6 +98,57 @@ def reference_gains(name: str = "paper_table1", robot: str = "puma560") -> np.nd
     if name not in refs:
         raise ValueError(f"unknown reference gains {name!r}; allowed: {', '.join(sorted(refs))}")
     return np.asarray(refs[name]["kp"] + refs[name]["kd"], dtype=float)
+
+
+# The rule behind `hv_reference: auto` (documented in conf/scenario/*.yaml).
+AUTO_REFERENCE = {"n_samples": 1000, "seed": 0, "factor": 1.1, "floor": 1e-6}
+_REFERENCE_CACHE: dict[str, np.ndarray] = {}
+
+
+def hv_reference(scenario: Scenario) -> np.ndarray:
+    """The scenario's hypervolume reference point (n,), rad: its own if it has one, else the ``auto``
+    rule (:func:`derived_reference` with ``AUTO_REFERENCE``), computed once per process per problem."""
+    if scenario.hv_reference is not None:
+        return scenario.hv_reference.copy()
+    key = scenario_digest(scenario)
+    if key not in _REFERENCE_CACHE:
+        _REFERENCE_CACHE[key] = derived_reference(scenario, **AUTO_REFERENCE)
+    return _REFERENCE_CACHE[key].copy()
+
+
+def scenario_digest(sc: Scenario) -> str:
+    """A digest of everything that determines the closed loop's outcome (models by their parameters)."""
+    h = hashlib.sha256()
+    for name, value in sorted(vars(sc).items()):
+        if name in ("controller_model", "plant_model"):
+            parts = [i.toDynamicParameters() for i in value.inertias] + [p.homogeneous for p in value.jointPlacements]
+            parts += [np.asarray(value.armature), np.asarray(value.gravity.linear)]
+            value = [np.asarray(x, dtype=float).tolist() for x in parts]
+        elif name == "reference":
+            value = [value.q_initial.tolist(), value.q_final.tolist(), value.duration]
+        elif name == "friction" and value is not None:
+            value = [np.asarray(x).tolist() for x in vars(value).values()]
+        elif isinstance(value, np.ndarray):
+            value = value.tolist()
+        h.update(f"{name}={value!r};".encode())
+    return h.hexdigest()
+
+
+def derived_reference(sc: Scenario, n_samples: int, seed: int, factor: float, floor: float) -> np.ndarray:
+    """Hypervolume reference point of a scenario, rad: ``factor`` x the per-joint maximum IAE over the
+    non-diverged of ``n_samples`` gain vectors uniform in the search box (``default_rng(seed)``),
+    rounded up to 3 significant digits, and at least ``floor`` (objectives that stay below it, like
+    IAE_4 and IAE_6 in the paper scenario, are numerical noise)."""
+    X = np.random.default_rng(seed).uniform(sc.gain_lower, sc.gain_upper, (n_samples, sc.n_var))
+    res = simulate(X, sc)
+    if res.diverged.all():
+        raise ValueError(f"scenario.hv_reference: auto needs non-diverged samples, but all {n_samples} random gain "
+                         f"vectors diverged on scenario {sc.name!r} / robot {sc.robot!r}; give a list of "
+                         f"{sc.n_joints} numbers instead")
+    worst = factor * res.iae[~res.diverged].max(0)
+    digits = 2 - np.floor(np.log10(np.maximum(worst, floor)))
+    ref = np.ceil(worst * 10.0**digits) / 10.0**digits
+    return np.maximum(ref, floor)
 
 
 def batch_problem(scenario="realistic", *, evaluator: str = "numba", num_threads: int = 1,

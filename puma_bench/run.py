@@ -3,6 +3,7 @@ feeds the trackers, prints progress, and writes the run's tables (see experiment
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import platform
 import subprocess
@@ -18,7 +19,7 @@ from . import results
 from .backends import get_backend
 from .backends.base import Generation, RunResult, RunSpec
 from .metrics import Archive, best_compromise, hypervolume, nondominated_ranks
-from .problem import batch_problem, simulate
+from .problem import batch_problem, hv_reference, simulate
 from .scenario import Scenario, load_scenario
 from .tracking.base import GenerationStats, RunMeta, Tracker
 
@@ -122,6 +123,7 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
     robot_cfg = cfg["robot"]
     robot = str(robot_cfg["name"])
     scenario = load_scenario(cfg["scenario"], robot=robot_cfg)
+    scenario = dataclasses.replace(scenario, hv_reference=hv_reference(scenario))  # auto: resolved once per problem
     problem = batch_problem(scenario, evaluator=cfg["evaluator"], num_threads=int(cfg["num_threads"]))
     spec = RunSpec(algorithm=cfg["algorithm"], operators=cfg["operators"], pop_size=int(cfg["pop_size"]),
                    n_gen=int(cfg["n_gen"]), seed=int(cfg["seed"]), options=cfg["backend"])

@@ -1,13 +1,14 @@
 """A scenario: everything the closed-loop simulation needs, resolved from ``conf/scenario/*.yaml``.
 
 A :class:`Scenario` is plain data (arrays, floats and two ``pinocchio.Model``); the simulators are
-pure functions of a scenario and a batch of gains.
+pure functions of a scenario and a batch of gains. Loading one runs no simulation: the ``auto``
+hypervolume reference point is left as ``None`` here and resolved by
+:func:`puma_bench.problem.hv_reference` when a run needs it.
 """
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
@@ -15,9 +16,11 @@ import pinocchio as pin
 
 from . import robots, trajectory
 from .paths import group_options, load_group
+from .stability import VELOCITY_MODES, stability_box
 
 CONTROL_MODES = ("continuous", "zoh")
 INITIAL_STATES = ("trajectory", "zero")
+GAIN_BOXES = ("fixed", "stability")
 
 
 @dataclass(frozen=True)
@@ -29,6 +32,9 @@ class Scenario:
     dt: float                       # s, sample (and control) period
     n_samples: int                  # samples t_k = k dt, k = 1..n_samples
     substeps: int                   # RK4 steps per sample period
+    delay_periods: int              # control periods between a sample and the torque it yields (zoh)
+    velocity: str                   # "measured" | "difference": the velocity the controller uses
+    encoder_resolution: float       # rad, angle quantisation of the measurement (0 = none)
     controller_model: pin.Model     # the model inside the computed-torque law
     plant_model: pin.Model          # the simulated robot
     friction: robots.JointFriction | None  # plant friction (link side), None = frictionless
@@ -39,7 +45,7 @@ class Scenario:
     gain_upper: np.ndarray
     q_max: float                    # rad, divergence bound
     penalty: float                  # rad, IAE of every joint of a diverged individual
-    hv_reference: np.ndarray        # (n,) rad, hypervolume reference point
+    hv_reference: np.ndarray | None  # (n,) rad, hypervolume reference point; None = auto (problem.hv_reference)
 
     @property
     def n_joints(self) -> int:
@@ -48,11 +54,6 @@ class Scenario:
     @property
     def n_var(self) -> int:
         return 2 * self.n_joints
-
-    @property
-    def horizon(self) -> float:
-        """Simulated time, s."""
-        return self.dt * self.n_samples
 
 
 def _require(cfg: Mapping, key: str, where: str):
@@ -126,15 +127,8 @@ def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "st
     ctrl_payload = _payload(ctrl["payload"], data, "controller.payload")
     controller_model = robots.load_robot(data, payload=ctrl_payload)
     n = controller_model.nv
-    try:
-        lower, upper = float(gains["lower"]), float(gains["upper"])
-    except (TypeError, ValueError):
-        lower = upper = float("nan")
-    if not (np.isfinite(lower) and np.isfinite(upper)) or lower < 0 or upper <= lower:
-        raise ValueError(
-            f"scenario.gains needs 0 <= lower < upper (finite), got lower={gains['lower']!r}, upper={gains['upper']!r}"
-        )
-    ref = trajectory.from_robot(data)
+    gain_lower, gain_upper = _gain_box(gains, cfg, control, n)
+    ref = trajectory.from_robot(data, str(_require(cfg, "trajectory", where)))
     q_max = _positive(div["q_max"], "divergence.q_max")
     n_samples = _positive(cfg["n_samples"], "n_samples", integer=True)
     penalty = _positive(div["penalty"], "divergence.penalty")
@@ -145,10 +139,11 @@ def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "st
             f"so that a diverged individual is dominated by every other, got {penalty}"
         )
     hv_cfg = _require(cfg, "hv_reference", where)
-    hv_ref = np.ones(n) if hv_cfg == "auto" else np.asarray(hv_cfg, dtype=float)
-    if hv_ref.shape != (n,) or np.any(~np.isfinite(hv_ref)) or np.any(hv_ref <= 0):
+    hv_ref = None if hv_cfg == "auto" else np.asarray(hv_cfg, dtype=float)
+    if hv_ref is not None and (hv_ref.shape != (n,) or np.any(~np.isfinite(hv_ref)) or np.any(hv_ref <= 0)):
         raise ValueError(f"scenario.hv_reference must be 'auto' or {n} finite positive numbers, got {hv_cfg!r}")
-    sc = Scenario(
+    delay, velocity, resolution = _sampling(cfg, control)
+    return Scenario(
         name=str(cfg.get("name", "custom")),
         robot=str(data["name"]),
         control=control,
@@ -156,45 +151,67 @@ def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "st
         dt=_positive(cfg["dt"], "dt"),
         n_samples=n_samples,
         substeps=_positive(cfg["substeps"], "substeps", integer=True),
+        delay_periods=delay,
+        velocity=velocity,
+        encoder_resolution=resolution,
         controller_model=controller_model,
         plant_model=robots.load_robot(data, payload=plant_payload),
         friction=robots.joint_friction(data) if plant["friction"] else None,
         coulomb_smoothing=_positive(plant["coulomb_smoothing"], "plant.coulomb_smoothing"),
         torque_limit=robots.torque_limits(data) if plant["torque_saturation"] else None,
         reference=ref,
-        gain_lower=np.full(2 * n, lower),
-        gain_upper=np.full(2 * n, upper),
+        gain_lower=gain_lower,
+        gain_upper=gain_upper,
         q_max=q_max,
         penalty=penalty,
         hv_reference=hv_ref,
     )
-    if hv_cfg == "auto":
-        key = json.dumps({"scenario": cfg, "robot": data, "rule": AUTO_REFERENCE}, sort_keys=True, default=str)
-        if key not in _REFERENCE_CACHE:
-            _REFERENCE_CACHE[key] = derived_reference(sc, **AUTO_REFERENCE)
-        sc = replace(sc, hv_reference=_REFERENCE_CACHE[key].copy())
-    return sc
 
 
-# The rule behind `hv_reference: auto` (documented in conf/scenario/*.yaml).
-AUTO_REFERENCE = {"n_samples": 1000, "seed": 0, "factor": 1.1, "floor": 1e-6}
-_REFERENCE_CACHE: dict = {}
+def _sampling(cfg: Mapping, control: str) -> tuple[int, str, float]:
+    """delay_periods, velocity, encoder_resolution of a scenario config (defaults: none of them)."""
+    delay = cfg.get("delay_periods", 0)
+    if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
+        raise ValueError(f"scenario.delay_periods must be an integer >= 0, got {delay!r}")
+    velocity = cfg.get("velocity", "measured")
+    if velocity not in VELOCITY_MODES:
+        raise ValueError(f"scenario.velocity must be one of {VELOCITY_MODES}, got {velocity!r}")
+    try:
+        resolution = float(cfg.get("encoder_resolution", 0.0))
+    except (TypeError, ValueError):
+        resolution = float("nan")
+    if not np.isfinite(resolution) or resolution < 0:
+        raise ValueError(f"scenario.encoder_resolution must be a number of rad >= 0 (0 = none), "
+                         f"got {cfg.get('encoder_resolution')!r}")
+    if control != "zoh" and (delay or velocity != "measured" or resolution):
+        raise ValueError("scenario.delay_periods, velocity: difference and encoder_resolution describe a "
+                         "digital controller: they need control: zoh")
+    return int(delay), str(velocity), resolution
 
 
-def derived_reference(sc: Scenario, n_samples: int, seed: int, factor: float, floor: float) -> np.ndarray:
-    """Hypervolume reference point of a scenario, rad: ``factor`` x the per-joint maximum IAE over the
-    non-diverged of ``n_samples`` gain vectors uniform in the search box (``default_rng(seed)``),
-    rounded up to 3 significant digits, and at least ``floor`` (objectives that stay below it, like
-    IAE_4 and IAE_6 in the paper scenario, are numerical noise)."""
-    from .problem import simulate
+def _gain_box(gains: Mapping, cfg: Mapping, control: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(2n,) lower and upper bounds of [kp_1..kp_n, kd_1..kd_n].
 
-    X = np.random.default_rng(seed).uniform(sc.gain_lower, sc.gain_upper, (n_samples, sc.n_var))
-    res = simulate(X, sc)
-    if res.diverged.all():
-        raise ValueError(f"scenario.hv_reference: auto needs non-diverged samples, but all {n_samples} random gain "
-                         f"vectors diverged on scenario {sc.name!r} / robot {sc.robot!r}; give a list of "
-                         f"{sc.n_joints} numbers instead")
-    worst = factor * res.iae[~res.diverged].max(0)
-    digits = 2 - np.floor(np.log10(np.maximum(worst, floor)))
-    ref = np.ceil(worst * 10.0**digits) / 10.0**digits
-    return np.maximum(ref, floor)
+    ``box: fixed``: every gain in [lower, upper] (the paper's [0, 100]).
+    ``box: stability``: kp in [0, kp_max], kd in [0, kd_max], the bounding box of the stability
+    region of the nominal sampled-data loop at the scenario's dt, delay and velocity estimate
+    (:func:`puma_bench.stability.stability_box`; the same rule for every robot).
+    """
+    box = gains.get("box", "fixed")
+    if box not in GAIN_BOXES:
+        raise ValueError(f"scenario.gains.box must be one of {GAIN_BOXES}, got {box!r}")
+    if box == "stability":
+        if control != "zoh":
+            raise ValueError("scenario.gains.box: stability is the stability box of a sampled-data loop; "
+                             "it needs control: zoh")
+        delay, velocity, _ = _sampling(cfg, control)
+        kp_max, kd_max = stability_box(_positive(cfg["dt"], "dt"), delay, velocity)
+        return np.zeros(2 * n), np.r_[np.full(n, kp_max), np.full(n, kd_max)]
+    try:
+        lower, upper = float(gains["lower"]), float(gains["upper"])
+    except (KeyError, TypeError, ValueError):
+        lower = upper = float("nan")
+    if not (np.isfinite(lower) and np.isfinite(upper)) or lower < 0 or upper <= lower:
+        raise ValueError(f"scenario.gains needs 0 <= lower < upper (finite), got lower={gains.get('lower')!r}, "
+                         f"upper={gains.get('upper')!r}")
+    return np.full(2 * n, lower), np.full(2 * n, upper)

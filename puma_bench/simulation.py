@@ -5,7 +5,18 @@ Pure functions of a :class:`~puma_bench.scenario.Scenario` and an (N, 2n) array 
 ``rneaInParallel`` (the controller's model: tau = M(q) tau' + h(q, qd), eq. 6-7) and one
 ``abaInParallel`` (the plant's forward dynamics, eq. 2) over all N individuals.
 
-This is the reference path; :mod:`puma_bench.kernel` is the fast compiled one (same results).
+The digital controller (``control: zoh``) samples the arm every ``dt``: it measures the angle
+(quantised to ``encoder_resolution`` if that is > 0) and the velocity (``measured``, or the
+backward difference of the measured angle), computes the torque, and applies it through a
+zero-order hold ``delay_periods`` periods later (the computation delay of a real controller).
+Before t = 0 the arm rests at q(0) and the hold buffer is full of the torque computed there.
+
+This is the reference path; :mod:`puma_bench.kernel` is the fast compiled one (same results). The
+closed loop is defined once, here (:func:`closed_loop`); what it needs of the rigid-body dynamics
+(RNEA of the controller's model, ABA of the plant) comes from a dynamics provider:
+:class:`BatchedDynamics` (Pinocchio's ``rneaInParallel``/``abaInParallel`` over the population)
+or :class:`RowDynamics` (``pin.rnea``/``pin.aba`` one individual at a time: the naive baseline of
+``python -m puma_bench.bench``).
 """
 
 from __future__ import annotations
@@ -79,30 +90,58 @@ def rk4_step(accel, t: float, q: np.ndarray, v: np.ndarray, h: float, tau_held):
     return q + (h / 6.0) * (k1q + 2 * k2q + 2 * k3q + k4q), v + (h / 6.0) * (k1v + 2 * k2v + 2 * k3v + k4v)
 
 
-class _Batch:
+class BatchedDynamics:
     """Pinocchio model pools for one batched run (built once per call, not per step)."""
 
-    def __init__(self, scenario: Scenario, num_threads: int):
+    def __init__(self, scenario: Scenario, num_threads: int = 1):
         self.threads = num_threads
         self.ctrl = pin.ModelPool(scenario.controller_model, num_threads)
         self.plant = pin.ModelPool(scenario.plant_model, num_threads)
 
     def rnea(self, q, v, a):
+        """Controller-model torques (N, n), N m, for positions, velocities, accelerations (N, n)."""
         return pin.rneaInParallel(self.threads, self.ctrl, q.T, v.T, a.T).T
 
     def aba(self, q, v, tau):
+        """Plant accelerations (N, n), rad/s^2, for positions, velocities and torques (N, n)."""
         return pin.abaInParallel(self.threads, self.plant, q.T, v.T, tau.T).T
 
 
-def closed_loop(scenario: Scenario, X: np.ndarray, *, record: bool = False, num_threads: int = 1) -> SimResult:
+class RowDynamics:
+    """``pin.rnea`` / ``pin.aba`` row by row in Python: the unbatched baseline (same results)."""
+
+    def __init__(self, scenario: Scenario, num_threads: int = 1):
+        self.cm, self.pm = scenario.controller_model, scenario.plant_model
+        self.cd, self.pd = self.cm.createData(), self.pm.createData()
+
+    def rnea(self, q, v, a):
+        return np.array([pin.rnea(self.cm, self.cd, *row) for row in zip(q, v, a)])
+
+    def aba(self, q, v, tau):
+        return np.array([pin.aba(self.pm, self.pd, *row) for row in zip(q, v, tau)])
+
+
+def measure(scenario: Scenario, q: np.ndarray, v: np.ndarray, q_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What the digital controller measures at a sample: angle (rad; quantised to the encoder's
+    resolution, rounding half up) and velocity (rad/s; the true one, or the backward difference
+    of the measured angle against the previous sample's ``q_prev``)."""
+    res = scenario.encoder_resolution
+    qm = q if res == 0 else res * np.floor(q / res + 0.5)
+    vm = v if scenario.velocity == "measured" else (qm - q_prev) / scenario.dt
+    return qm, vm
+
+
+def closed_loop(scenario: Scenario, X: np.ndarray, *, record: bool = False, num_threads: int = 1,
+                dynamics: type = BatchedDynamics) -> SimResult:
     """Simulate the computed-torque closed loop for every row of ``X`` at once (see module doc).
 
     ``X`` must already be validated (finite, shape (N, 2n)); see :func:`puma_bench.problem.check_gains`.
+    ``dynamics``: the provider class of RNEA/ABA (:class:`BatchedDynamics` or :class:`RowDynamics`).
     """
     sc = scenario
     n, N = sc.n_joints, X.shape[0]
     kp, kd = split_gains(np.asarray(X, dtype=float), n)
-    batch = _Batch(sc, num_threads)
+    batch = dynamics(sc, num_threads)
     ref = sc.reference
     limit = sc.torque_limit
     h = sc.dt / sc.substeps
@@ -117,6 +156,10 @@ def closed_loop(scenario: Scenario, X: np.ndarray, *, record: bool = False, num_
         return batch.aba(q, v, tau + friction_torque(sc, v))
 
     q, v = initial_state(sc, N)
+    digital = sc.control == "zoh"
+    if digital:  # at rest at q(0) before the start: the hold buffer holds the torque computed there
+        q_meas, _ = measure(sc, q, v, q)
+        pending = [control(0.0, q_meas, np.zeros_like(v))] * sc.delay_periods
     iae = np.zeros((N, n))
     diverged = np.zeros(N, dtype=bool)
     T = sc.n_samples
@@ -128,7 +171,13 @@ def closed_loop(scenario: Scenario, X: np.ndarray, *, record: bool = False, num_
     with np.errstate(all="ignore"):  # diverging individuals overflow; they are caught below
         for k in range(T):
             t0 = k * sc.dt
-            tau_held = control(t0, q, v) if sc.control == "zoh" else None
+            tau_held = None
+            if digital:
+                q_meas, v_meas = measure(sc, q, v, q_meas)
+                tau_held = control(t0, q_meas, v_meas)
+                if pending:
+                    pending.append(tau_held)
+                    tau_held = pending.pop(0)
             if record:
                 taus[k] = tau_held if tau_held is not None else control(t0, q, v)
             for j in range(sc.substeps):

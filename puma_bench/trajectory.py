@@ -34,9 +34,13 @@ class Quintic:
         return self.q_initial + r * delta, dr * delta, ddr * delta
 
 
-def from_robot(data: dict) -> Quintic:
-    """The trajectory block of a robot's parameter file (degrees there, radians here)."""
-    traj = data["trajectory"]
+def from_robot(data: dict, name: str) -> Quintic:
+    """The trajectory ``name`` of a robot's parameter file (``trajectories:``; degrees there, radians here)."""
+    trajectories = data.get("trajectories") or {}
+    if name not in trajectories:
+        raise ValueError(f"scenario.trajectory: robot {data.get('name')!r} has no trajectory {name!r}; "
+                         f"allowed: {', '.join(sorted(trajectories))}")
+    traj = trajectories[name]
     return Quintic(
         np.deg2rad(np.asarray(traj["q_initial_deg"], dtype=float)),
         np.deg2rad(np.asarray(traj["q_final_deg"], dtype=float)),

@@ -9,11 +9,10 @@ import pinocchio as pin
 import pytest
 
 from puma_bench import kernel
-from puma_bench.bench import loop_closed_loop
 from puma_bench.problem import simulate
 from puma_bench.robots import puma560
 from puma_bench.scenario import load_scenario
-from puma_bench.simulation import closed_loop
+from puma_bench.simulation import RowDynamics, closed_loop
 from puma_bench.trajectory import Quintic
 
 SCENARIOS = ("ideal", "paper", "realistic")
@@ -136,7 +135,7 @@ def test_unsupported_model_prismatic():
 def test_loop_baseline_is_honest():
     sc = load_scenario("realistic")
     X = random_gains(sc, 3, seed=2)   # in-box gains (out-of-box kd chatter chaotically on saturation)
-    res_l, res_b = loop_closed_loop(sc, X), closed_loop(sc, X)
+    res_l, res_b = closed_loop(sc, X, dynamics=RowDynamics), closed_loop(sc, X)
     assert_same(res_l, res_b, rtol=1e-12)
 
 

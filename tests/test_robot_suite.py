@@ -61,14 +61,15 @@ def test_panda_fingers_and_z1_gripper_are_locked():
 def test_trajectory_moves_every_joint_inside_its_limits(robot):
     model = load_robot(robot)
     ref = load_scenario("realistic", robot=robot).reference
-    if robot != "puma560":       # the paper's PUMA trajectory leaves joints 4 and 6 at rest (a finding)
-        assert np.all(np.abs(ref.q_final - ref.q_initial) > np.deg2rad(20))
+    assert np.all(np.abs(ref.q_final - ref.q_initial) > np.deg2rad(20))
     inside = [(q >= model.lowerPositionLimit) & (q <= model.upperPositionLimit) for q in (ref.q_initial, ref.q_final)]
+    assert np.all(inside[0]) and np.all(inside[1]), robot
     if robot == "puma560":
-        # a finding about the paper: its q_f of joint 2 (-60 deg) lies beyond the PUMA 560's -45 deg limit
-        assert np.all(inside[0]) and np.flatnonzero(~inside[1]).tolist() == [1]
-    else:
-        assert np.all(inside[0]) and np.all(inside[1]), robot
+        # findings about the paper's trajectory: joints 4 and 6 never move, and its q_f of joint 2
+        # (-60 deg) lies beyond the PUMA 560's -45 deg limit
+        paper = load_scenario("paper", robot=robot).reference
+        assert np.flatnonzero(paper.q_final == paper.q_initial).tolist() == [3, 5]
+        assert paper.q_final[1] < model.lowerPositionLimit[1] and paper.q_initial[1] <= model.upperPositionLimit[1]
 
 
 @pytest.mark.parametrize("robot", ["ur5", "panda", "z1"])
@@ -85,10 +86,10 @@ def test_payload_at_end_effector_adds_its_weight_through_the_jacobian(robot):
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
-@pytest.mark.parametrize("scenario", ["paper", "realistic"])
+@pytest.mark.parametrize("scenario", ["ideal", "realistic"])
 def test_kernel_matches_pinocchio_on_every_robot(robot, scenario):
     sc = load_scenario(scenario, robot=robot)
-    X = np.random.default_rng(7).uniform(0, 100, (9, sc.n_var))
+    X = np.random.default_rng(7).uniform(sc.gain_lower, sc.gain_upper, (9, sc.n_var))
     fast = simulate(X, sc, evaluator="numba")
     ref = simulate(X, sc, evaluator="pinocchio")
     np.testing.assert_array_equal(fast.diverged, ref.diverged)

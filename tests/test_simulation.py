@@ -31,7 +31,7 @@ def closed_form_iae(kp, kd, e0, dt=0.01, n=100):
 
 
 def test_quintic_reference_is_rest_to_rest_and_consistent():
-    sc = load_scenario("realistic")
+    sc = load_scenario("paper")
     ref = sc.reference
     q, v, a = ref(np.array([0.0, 1.0]))
     np.testing.assert_allclose(q, [ref.q_initial, ref.q_final], atol=1e-15)
@@ -115,7 +115,7 @@ def test_realistic_differs_from_ideal_in_each_ingredient():
 
 def test_torque_saturation_is_respected():
     # starting 60 deg off the trajectory, as in the paper scenario, drives the joints into their limits
-    sc = dataclasses.replace(load_scenario("realistic"), initial_state="zero")
+    sc = dataclasses.replace(load_scenario("realistic_boxbound"), initial_state="zero")
     res = simulate(np.full((2, 12), 100.0), sc, evaluator=EVALUATOR, record=True)
     assert np.all(np.abs(res.tau) <= sc.torque_limit)
     assert np.all(np.abs(res.tau[0, 0, :3]) == sc.torque_limit[:3])
@@ -158,13 +158,16 @@ def test_divergence_gets_finite_flagged_penalty():
     np.testing.assert_array_equal(F[0], evaluate(X[0], sc, evaluator=EVALUATOR)[0])  # neighbours unaffected
 
 
-def test_paper_table1_gains_are_a_named_reference_outside_the_box():
+def test_paper_table1_gains_lie_outside_the_paper_box_and_inside_the_physics_box():
     g = reference_gains("paper_table1")
     np.testing.assert_array_equal(g, [700, 1100, 400, 40, 30, 40, 20, 20, 20, 5, 5, 5])
     with pytest.raises(ValueError, match="allow_out_of_bounds"):
-        evaluate(g, "realistic", evaluator=EVALUATOR)
-    F = evaluate(g, "realistic", evaluator=EVALUATOR, allow_out_of_bounds=True)
+        evaluate(g, "paper", evaluator=EVALUATOR)
+    F = evaluate(g, "paper", evaluator=EVALUATOR, allow_out_of_bounds=True)
     assert F.shape == (1, 6) and np.all(np.isfinite(F))
+    # tuned by hand on a real loop, they are stable gains: inside the realistic (stability) box
+    F = evaluate(g, "realistic", evaluator=EVALUATOR)
+    assert F.shape == (1, 6) and np.all(np.isfinite(F)) and np.all(F > 0)
     with pytest.raises(ValueError, match="allowed: paper_table1"):
         reference_gains("nope")
 
@@ -177,9 +180,10 @@ def test_paper_table1_gains_are_a_named_reference_outside_the_box():
         (np.zeros((0, 12)), {}, "shape"),
         (np.r_[np.full(11, 1.0), np.nan], {}, "finite"),
         (np.r_[np.full(11, 1.0), np.inf], {}, "finite"),
-        (np.full(12, 101.0), {}, r"outside the search box \[0, 100\]"),
+        (np.full(12, 101.0), {"scenario": "paper"}, r"outside the search box \[0, 100\]"),
+        (np.full(12, 101.0), {}, r"outside the search box kp in \[0, 2490\], kd in \[0, 99.9\]"),
         (np.full(12, -1.0), {"allow_out_of_bounds": True}, ">= 0"),
-        (np.full(12, 1.0), {"scenario": "nope"}, "unknown scenario 'nope'; allowed: ideal, paper, realistic"),
+        (np.full(12, 1.0), {"scenario": "nope"}, "unknown scenario 'nope'; allowed: ideal, paper, realistic, realistic_boxbound"),
         (np.full(12, 1.0), {"evaluator": "matlab"}, "unknown evaluator 'matlab'; allowed: numba, pinocchio"),
     ],
 )
@@ -195,7 +199,11 @@ def test_bad_scenario_values_name_the_key():
     cfg = load_group("scenario", "realistic")
     for path, value, match in [
         (("plant", "payload"), -1.0, "plant.payload"),
-        (("gains", "upper"), -5.0, "scenario.gains"),
+        (("gains", "box"), "guessed", "scenario.gains.box must be one of"),
+        (("delay_periods",), -1, "scenario.delay_periods"),
+        (("velocity",), "tacho", "scenario.velocity must be one of"),
+        (("encoder_resolution",), -1e-3, "scenario.encoder_resolution"),
+        (("trajectory",), "circle", "scenario.trajectory: robot 'puma560' has no trajectory 'circle'"),
         (("control",), "analog", "scenario.control"),
         (("substeps",), 0, "scenario.substeps"),
         (("divergence", "penalty"), 10.0, "scenario.divergence.penalty"),

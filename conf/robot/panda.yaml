@@ -17,7 +17,8 @@ torque_limits: from_urdf      # [87, 87, 87, 87, 12, 12, 12] N m
 rated_payload: 3.0            # kg (Franka data sheet)
 # Each joint moves 0.6-1.0 rad in 1 s (peak <= 1.9 rad/s, under the 2.175 / 2.61 rad/s limits),
 # inside the joint limits (joint 4 stays in [-3.07, -0.07], joint 6 in [-0.02, 3.75]).
-trajectory:
-  q_initial_deg: [-30.0, -20.0, -20.0, -130.0, -30.0, 80.0, 0.0]
-  q_final_deg: [25.0, 30.0, 25.0, -80.0, 25.0, 130.0, 50.0]
-  duration: 1.0
+trajectories:
+  all_joints:              # every joint moves
+    q_initial_deg: [-30.0, -20.0, -20.0, -130.0, -30.0, 80.0, 0.0]
+    q_final_deg: [25.0, 30.0, 25.0, -80.0, 25.0, 130.0, 50.0]
+    duration: 1.0

@@ -50,11 +50,22 @@ joint_limits_deg:                                           # [RTB] qlim
 # computed-torque benchmark studies derived from [AKB86] motor peak torques x gear ratio).
 torque_limits: [97.6, 186.4, 89.4, 24.2, 20.1, 21.3]
 rated_payload: 2.5    # kg, Unimation PUMA 560 rated payload (used by the `realistic` scenario)
-# Reference trajectory of the paper (Benzater & Chouraqui, section 5.1): quintic from qi to qf.
-trajectory:
-  q_initial_deg: [-20.0, 60.0, -120.0, 0.0, -30.0, 0.0]
-  q_final_deg: [20.0, -60.0, -60.0, 0.0, 30.0, 0.0]
-  duration: 1.0       # s (tf)
+# Reference trajectories (quintic from qi to qf in `duration` s); a scenario names one.
+trajectories:
+  # The paper's (Benzater & Chouraqui, section 5.1). Joints 4 and 6 do not move (qi = qf = 0), and
+  # qf of joint 2 (-60 deg) lies beyond the PUMA 560's -45 deg limit (joint_limits_deg above).
+  paper:
+    q_initial_deg: [-20.0, 60.0, -120.0, 0.0, -30.0, 0.0]
+    q_final_deg: [20.0, -60.0, -60.0, 0.0, 30.0, 0.0]
+    duration: 1.0     # s (tf)
+  # Every joint moves, within its limits with >= 15 deg to spare: the paper's moves of joints 1, 3
+  # and 5 (40, 60, 60 deg), joint 2 from 60 to -30 deg (90 deg, the paper's direction, stopping
+  # 15 deg short of the -45 deg limit), and the wrist joints 4 and 6 by 80 and 90 deg (a wrist
+  # re-orientation, so that their IAE objectives measure tracking, not coupling residue).
+  all_joints:
+    q_initial_deg: [-20.0, 60.0, -120.0, -40.0, -30.0, -45.0]
+    q_final_deg: [20.0, -30.0, -60.0, 40.0, 30.0, 45.0]
+    duration: 1.0     # s
 # The paper's hand-tuned gains (Table 1, from its ref. [16]); outside the [0, 100] search box.
 reference_gains:
   paper_table1:

@@ -15,7 +15,8 @@ friction:
 torque_limits: from_urdf     # [330, 330, 150, 54, 54, 54] N m
 rated_payload: 10.0          # kg (UR10 data sheet)
 # Base and shoulder move 50 deg (peak 94 deg/s, under the UR10's 120 deg/s), the others 60-80 deg.
-trajectory:
-  q_initial_deg: [-25.0, -100.0, 60.0, -50.0, -45.0, -30.0]
-  q_final_deg: [25.0, -50.0, 120.0, -120.0, 35.0, 40.0]
-  duration: 1.0
+trajectories:
+  all_joints:              # every joint moves
+    q_initial_deg: [-25.0, -100.0, 60.0, -50.0, -45.0, -30.0]
+    q_final_deg: [25.0, -50.0, 120.0, -120.0, 35.0, 40.0]
+    duration: 1.0

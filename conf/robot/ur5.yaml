@@ -21,7 +21,8 @@ torque_limits: from_urdf     # effort limits: [150, 150, 150, 28, 28, 28] N m
 rated_payload: 5.0           # kg (UR5 data sheet)
 # Every joint moves 40-80 deg in 1 s (peak speed 1.875 D/tf <= 150 deg/s, under the UR5's 180 deg/s),
 # inside the joint limits, from an elbow-up posture above the table.
-trajectory:
-  q_initial_deg: [-40.0, -110.0, 70.0, -60.0, -50.0, -40.0]
-  q_final_deg: [30.0, -60.0, 120.0, -120.0, 30.0, 40.0]
-  duration: 1.0
+trajectories:
+  all_joints:              # every joint moves
+    q_initial_deg: [-40.0, -110.0, 70.0, -60.0, -50.0, -40.0]
+    q_final_deg: [30.0, -60.0, 120.0, -120.0, 30.0, 40.0]
+    duration: 1.0

@@ -15,7 +15,8 @@ friction:
 torque_limits: from_urdf      # [30, 60, 30, 30, 30, 30] N m
 rated_payload: 2.0            # kg (Unitree Z1 data sheet)
 # Each joint moves 30-60 deg in 1 s inside the limits (joint 2 in [0, 170] deg, joint 3 in [-165, 0]).
-trajectory:
-  q_initial_deg: [-30.0, 30.0, -60.0, -20.0, -30.0, -40.0]
-  q_final_deg: [30.0, 80.0, -20.0, 30.0, 30.0, 20.0]
-  duration: 1.0
+trajectories:
+  all_joints:              # every joint moves
+    q_initial_deg: [-30.0, 30.0, -60.0, -20.0, -30.0, -40.0]
+    q_final_deg: [30.0, 80.0, -20.0, 30.0, 30.0, 20.0]
+    duration: 1.0

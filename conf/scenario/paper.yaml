@@ -7,11 +7,16 @@
 name: paper
 control: continuous
 initial_state: zero
+trajectory: paper              # the robot's `paper` trajectory (conf/robot/puma560.yaml)
 dt: 0.01
 n_samples: 100
 # Gains up to 100 put closed-loop poles at up to -100 1/s; 4 RK4 steps per 10 ms (h*|lambda| <= 0.25)
 # keep every IAE within 1e-8 relative of the closed form (measured: 2 substeps 1e-7, 8 substeps 3e-10).
 substeps: 4
+# Continuous-time control law (the paper's Simulink model): no sampling, no delay, no quantisation.
+delay_periods: 0
+velocity: measured
+encoder_resolution: 0.0
 plant:
   payload: 0.0
   friction: false
@@ -20,6 +25,7 @@ plant:
 controller:
   payload: 0.0
 gains:
+  box: fixed
   lower: 0.0
   upper: 100.0
 divergence:
@@ -27,7 +33,7 @@ divergence:
   penalty: 2000.0
 # Hypervolume reference point, rad, one per joint. auto: 1.1 x the per-joint maximum IAE over the
 # non-diverged of 1000 gain vectors drawn uniformly in the search box (numpy default_rng(0)), rounded
-# up to 3 significant digits, at least 1e-6 (puma_bench.scenario.derived_reference), so that
+# up to 3 significant digits, at least 1e-6 (puma_bench.problem.derived_reference), so that
 # practically every non-diverged solution dominates it; or a list of n numbers.
 # PUMA 560 here: [38.4, 116.0, 231.0, 1e-6, 57.6, 1e-6] (IAE_4 = IAE_6 = 0: floor).
 hv_reference: auto
