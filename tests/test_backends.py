@@ -8,7 +8,7 @@ from puma_bench.backends import get_backend
 from puma_bench.backends.base import RunSpec
 from puma_bench.metrics import dominates_any, hypervolume, nondominated_mask
 from puma_bench.paths import load_group
-from puma_bench.problem import batch_problem, evaluate
+from puma_bench.problem import batch_problem, evaluate, hv_reference
 from puma_bench.scenario import load_scenario
 
 EVALUATOR = "pinocchio"
@@ -55,7 +55,7 @@ def test_same_seed_same_bits_different_seed_different_result(backend, operators)
     def run(seed):
         rec = Recorder()
         res = get_backend(backend).run(PROBLEM, spec(operators=operators, seed=seed, n_gen=3), rec)
-        hv = [hypervolume(g.F, load_scenario("realistic").hv_reference) for g in rec.gens]
+        hv = [hypervolume(g.F, hv_reference(load_scenario("realistic"))) for g in rec.gens]
         return res, hv
 
     (a, hv_a), (b, hv_b), (c, _) = run(5), run(5), run(6)
