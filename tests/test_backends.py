@@ -101,12 +101,13 @@ def test_nsga2_sbx_pm_beats_random_search_at_equal_evaluations(backend):
     the search finds better solutions than chance: the archive of everything NSGA-II evaluated has
     a larger exact HV than the archive of as many uniform random gain vectors."""
     sc = load_scenario("realistic")
+    ref = hv_reference(sc)
     for seed in range(5):
         rec = Recorder()
         res = get_backend(backend).run(PROBLEM, spec(pop_size=40, n_gen=30, seed=seed), rec)
         F = np.vstack([g.new_F for g in rec.gens])
         Xr = np.random.default_rng(1000 + seed).uniform(PROBLEM.xl, PROBLEM.xu, (res.n_evals, 12))
         Fr = evaluate(Xr, sc, evaluator=EVALUATOR)
-        hv_ga = hypervolume(F[nondominated_mask(F)], sc.hv_reference)
-        hv_rs = hypervolume(Fr[nondominated_mask(Fr)], sc.hv_reference)
+        hv_ga = hypervolume(F[nondominated_mask(F)], ref)
+        hv_rs = hypervolume(Fr[nondominated_mask(Fr)], ref)
         assert hv_ga > hv_rs, (backend, seed, hv_ga, hv_rs)
