@@ -127,8 +127,9 @@ def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "st
     ctrl_payload = _payload(ctrl["payload"], data, "controller.payload")
     controller_model = robots.load_robot(data, payload=ctrl_payload)
     n = controller_model.nv
-    gain_lower, gain_upper = _gain_box(gains, cfg, control, n)
     ref = trajectory.from_robot(data, str(_require(cfg, "trajectory", where)))
+    plant_model = robots.load_robot(data, payload=plant_payload)
+    gain_lower, gain_upper = _gain_box(gains, cfg, control, n, controller_model, plant_model, ref)
     q_max = _positive(div["q_max"], "divergence.q_max")
     n_samples = _positive(cfg["n_samples"], "n_samples", integer=True)
     penalty = _positive(div["penalty"], "divergence.penalty")
@@ -155,7 +156,7 @@ def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "st
         velocity=velocity,
         encoder_resolution=resolution,
         controller_model=controller_model,
-        plant_model=robots.load_robot(data, payload=plant_payload),
+        plant_model=plant_model,
         friction=robots.joint_friction(data) if plant["friction"] else None,
         coulomb_smoothing=_positive(plant["coulomb_smoothing"], "plant.coulomb_smoothing"),
         torque_limit=robots.torque_limits(data) if plant["torque_saturation"] else None,
@@ -189,13 +190,19 @@ def _sampling(cfg: Mapping, control: str) -> tuple[int, str, float]:
     return int(delay), str(velocity), resolution
 
 
-def _gain_box(gains: Mapping, cfg: Mapping, control: str, n: int) -> tuple[np.ndarray, np.ndarray]:
+def _gain_box(gains: Mapping, cfg: Mapping, control: str, n: int, ctrl: pin.Model, plant: pin.Model,
+              ref: trajectory.Quintic) -> tuple[np.ndarray, np.ndarray]:
     """(2n,) lower and upper bounds of [kp_1..kp_n, kd_1..kd_n].
 
     ``box: fixed``: every gain in [lower, upper] (the paper's [0, 100]).
-    ``box: stability``: kp in [0, kp_max], kd in [0, kd_max], the bounding box of the stability
-    region of the nominal sampled-data loop at the scenario's dt, delay and velocity estimate
-    (:func:`puma_bench.stability.stability_box`; the same rule for every robot).
+    ``box: stability``: per joint j, kp in [0, margin kp_max / alpha_j], kd in [0, margin kd_max / alpha_j]:
+    (kp_max, kd_max) is the bounding box of the stability region of the nominal sampled-data loop
+    at the scenario's dt, delay and velocity estimate (:func:`puma_bench.stability.stability_box`);
+    alpha_j <= 1 is the smallest ratio of the controller model's to the plant's joint inertia along
+    the trajectory (:func:`inertia_ratio`: the unknown payload makes the plant heavier, so the loop
+    gain is alpha kp and gains up to kp_max / alpha can be stable); ``margin`` covers what the
+    linear analysis leaves out, the friction's dissipation (see conf/scenario/realistic.yaml).
+    One rule for every robot.
     """
     box = gains.get("box", "fixed")
     if box not in GAIN_BOXES:
@@ -204,9 +211,13 @@ def _gain_box(gains: Mapping, cfg: Mapping, control: str, n: int) -> tuple[np.nd
         if control != "zoh":
             raise ValueError("scenario.gains.box: stability is the stability box of a sampled-data loop; "
                              "it needs control: zoh")
+        margin = gains.get("margin")
+        if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not np.isfinite(margin) or margin < 1:
+            raise ValueError(f"scenario.gains.margin must be a number >= 1, got {margin!r}")
         delay, velocity, _ = _sampling(cfg, control)
         kp_max, kd_max = stability_box(_positive(cfg["dt"], "dt"), delay, velocity)
-        return np.zeros(2 * n), np.r_[np.full(n, kp_max), np.full(n, kd_max)]
+        scale = float(margin) / inertia_ratio(ctrl, plant, ref, _positive(cfg["dt"], "dt"))
+        return np.zeros(2 * n), _round_up(np.r_[kp_max * scale, kd_max * scale])
     try:
         lower, upper = float(gains["lower"]), float(gains["upper"])
     except (KeyError, TypeError, ValueError):
@@ -215,3 +226,18 @@ def _gain_box(gains: Mapping, cfg: Mapping, control: str, n: int) -> tuple[np.nd
         raise ValueError(f"scenario.gains needs 0 <= lower < upper (finite), got lower={gains.get('lower')!r}, "
                          f"upper={gains.get('upper')!r}")
     return np.full(2 * n, lower), np.full(2 * n, upper)
+
+
+def inertia_ratio(ctrl: pin.Model, plant: pin.Model, ref: trajectory.Quintic, dt: float) -> np.ndarray:
+    """(n,) alpha_j = min over the trajectory's samples of M_ctrl,jj / M_plant,jj (joint-space inertia,
+    Pinocchio's CRBA; no simulation): how much lighter the controller believes joint j to be."""
+    cd, pd = ctrl.createData(), plant.createData()
+    times = np.arange(0.0, ref.duration + 0.5 * dt, dt)
+    ratios = [np.diag(pin.crba(ctrl, cd, q)) / np.diag(pin.crba(plant, pd, q)) for q in ref(times)[0]]
+    return np.minimum(np.min(ratios, axis=0), 1.0)
+
+
+def _round_up(x: np.ndarray, digits: int = 3) -> np.ndarray:
+    """Round up to ``digits`` significant digits (clean numbers for the box, never smaller)."""
+    e = np.floor(np.log10(x)) - (digits - 1)
+    return np.round(np.ceil(np.round(x / 10.0**e, 9)) * 10.0**e, 9)

@@ -14,7 +14,7 @@ from puma_bench.backends.base import RunSpec
 from puma_bench.paths import load_group
 from puma_bench.problem import batch_problem, evaluate, reference_gains
 from puma_bench.robots import robot_names
-from puma_bench.scenario import load_scenario
+from puma_bench.scenario import inertia_ratio, load_scenario
 from puma_bench.simulation import closed_loop
 from puma_bench.stability import characteristic_polynomial, spectral_radius, stability_box
 from puma_bench.trajectory import Quintic
@@ -68,12 +68,20 @@ def test_stability_box_is_the_bounding_box_of_the_stable_grid(delay, velocity):
     assert KD[stable].max() >= kd_max - 1.5 * (kds[1] - kds[0])
 
 
-def test_the_realistic_box_is_the_measured_one():
-    """dt = 0.01 s, one period of delay, measured velocity: kp <= 2490, kd <= 99.9 (cf. the facts
-    measured for the issue: kp up to ~2,500, kd up to ~100)."""
+def test_the_realistic_box_follows_its_rule():
+    """dt = 0.01 s, one period of delay, measured velocity: nominal kp <= 2490, kd <= 99.9 (cf. the
+    facts measured for the issue: kp up to ~2,500, kd up to ~100), divided per joint by the
+    model-to-plant inertia ratio and widened by the margin of conf/scenario/realistic.yaml."""
     sc = load_scenario("realistic")
     assert (sc.delay_periods, sc.velocity, sc.control, sc.dt) == (1, "measured", "zoh", 0.01)
-    np.testing.assert_array_equal(sc.gain_upper, np.r_[np.full(6, 2490.0), np.full(6, 99.9)])
+    assert stability_box(0.01, 1, "measured") == (2490.0, 99.9)
+    alpha = inertia_ratio(sc.controller_model, sc.plant_model, sc.reference, sc.dt)
+    # the rated payload sits at the wrist centre: it loads joints 1-3 only
+    np.testing.assert_allclose(alpha[3:], 1.0, atol=1e-12)
+    assert np.all((alpha[:3] > 0.6) & (alpha[:3] < 0.8))
+    want = 2.0 * np.r_[2490.0 / alpha, 99.9 / alpha]
+    assert np.all(sc.gain_upper >= want) and np.all(sc.gain_upper <= want * 1.01)   # 3-digit round-up
+    np.testing.assert_array_equal(sc.gain_upper, [6880, 6770, 7460, 4980, 4980, 4980, 276, 272, 300, 200, 200, 200])
     np.testing.assert_array_equal(sc.gain_lower, 0.0)
     np.testing.assert_array_equal(load_scenario("paper").gain_upper, 100.0)   # the paper keeps [0, 100]
 
@@ -154,13 +162,14 @@ def test_box_edge_separates_bounded_from_growing_error_in_simulation():
 
 def test_uniform_gains_have_an_interior_optimum_and_far_gains_are_worse():
     sc = load_scenario("realistic")
-    kp_max, kd_max = sc.gain_upper[0], sc.gain_upper[6]
-    kps = np.linspace(0.05, 1.0, 96) * kp_max
+    kp_max, kd_max = sc.gain_upper[:6].min(), sc.gain_upper[6:].min()   # the family stays in every joint's box
+    kps = np.linspace(0.02, 1.0, 99) * kp_max
     X = np.column_stack([np.repeat(kps[:, None], 6, 1), np.repeat(2 * np.sqrt(kps)[:, None], 6, 1)])
     S = evaluate(X, sc).sum(1)
     i = int(S.argmin())
     assert 0 < i < len(kps) - 1                       # a minimum inside the family, not at its ends
-    assert kps[i] < 0.9 * kp_max and 2 * np.sqrt(kps[i]) < kd_max   # not within 10 % of the upper corner
+    assert kps[i] < 0.9 * kp_max and 2 * np.sqrt(kps[i]) < 0.9 * kd_max   # not within 10 % of the upper corner
+    kp_max, kd_max = sc.gain_upper[:6].max(), sc.gain_upper[6:].max()
     far = np.r_[np.full(6, 10 * kp_max), np.full(6, 10 * kd_max)]
     F_far, div = evaluate(far, sc, allow_out_of_bounds=True, return_diverged=True)
     assert div[0] or F_far.sum() > S[i]

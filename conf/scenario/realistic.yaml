@@ -10,7 +10,7 @@
 # Why the delay matters: it is the element of a real digital loop that limits useful gain. Without it
 # (scenario realistic_boxbound) the IAE falls monotonically as the gains grow, so any search box
 # makes the front; with it, uniform gains kd = 2 sqrt(kp) give an IAE sum with an interior minimum
-# (tests/test_problem_validity.py), and the stability region of the nominal loop is bounded.
+# (tests/test_problem_validity.py), and the stability region of the loop is bounded.
 name: realistic
 control: zoh
 initial_state: trajectory
@@ -39,13 +39,26 @@ plant:
   torque_saturation: true    # +-torque_limits of the robot file
 controller:
   payload: 0.0
-# The search box from physics, one rule for every robot: the bounding box of the stability region
-# of the nominal loop (the feedback-linearised double integrator per joint, ZOH at dt, the delay,
-# the velocity estimate above), from the roots of its characteristic polynomial
-# (puma_bench.stability.stability_box). Here (dt = 0.01 s, 1 period, measured velocity):
-# kp in [0, 2490] 1/s^2, kd in [0, 99.9] 1/s; the region fills about 2/3 of that box.
+# The search box from physics, one rule for every robot (puma_bench.scenario._gain_box). Per joint j:
+#   kp_j in [0, margin kp_max / alpha_j],  kd_j in [0, margin kd_max / alpha_j]
+# - (kp_max, kd_max): the bounding box of the stability region of the nominal loop (the
+#   feedback-linearised double integrator per joint, ZOH at dt, the delay, the velocity estimate),
+#   from the roots of its characteristic polynomial (puma_bench.stability.stability_box); here
+#   (dt = 0.01 s, one period, measured velocity) kp_max = 2490 1/s^2, kd_max = 99.9 1/s.
+# - alpha_j = min over the trajectory of M_controller,jj / M_plant,jj (CRBA of both models): the
+#   payload the controller does not know makes the plant heavier, the loop gain is alpha kp, so gains
+#   up to kp_max / alpha can be stable (PUMA 560: alpha = 0.72, 0.74, 0.67, 1, 1, 1).
+# - margin = 2: the linear analysis is frictionless, but Coulomb and viscous friction dissipate
+#   energy and let the real loop stand more gain. Measured (coordinate scans per joint, others at
+#   mid-box): the real per-joint IAE optima of the PUMA 560 lie at 1.05-1.25 x kp_max / alpha_j;
+#   without friction the wrist joints' optima fall back inside the nominal box (0.90-0.95 x).
+#   Twice the nominal bound holds every optimum found inside (python -m puma_bench.validity checks
+#   that no minimiser lies on the box and that gains beyond it do not dominate the front).
+# PUMA 560 (rounded up to 3 digits): kp <= [6880, 6770, 7460, 4980, 4980, 4980] 1/s^2,
+# kd <= [276, 272, 300, 200, 200, 200] 1/s. The paper's Table 1 gains lie inside.
 gains:
   box: stability
+  margin: 2.0
 divergence:
   q_max: 10.0
   penalty: 2000.0
