@@ -118,7 +118,7 @@ def test_paper_experiment_prints_elapsed_time(tmp_path):
 @pytest.mark.parametrize("args, key", [
     (["pop_size=1"], "pop_size must be an integer >= 2"),
     (["n_gen=0"], "n_gen must be an integer >= 1"),
-    (["scenario.gains.lower=50", "scenario.gains.upper=10"], "scenario.gains"),
+    (["scenario.gains.margin=0.5"], "scenario.gains.margin"),
     (["scenario.plant.payload=-1"], "scenario.plant.payload"),
     (["seed=5..2"], "seed=5..2"),
     (["seed=1.."], "malformed range"),
