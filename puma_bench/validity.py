@@ -139,6 +139,21 @@ def hypervolume(Z, exact_max: int, approx_samples: int) -> tuple[float, str]:
             f"hv_approx Rphi-FWE+ {approx_samples}")
 
 
+def nominal_radius(sc: Scenario, kp, kd):
+    """Spectral radius of the nominal sampled-data loop per joint (puma_bench.stability: double
+    integrator, ZOH, the scenario's delay and velocity estimate) for gains kp, kd (broadcast), or
+    None when the scenario is not a sampled-data loop. A diagnostic, not a verdict: >= 1 means the
+    nominal loop is unstable, which a 1 s horizon with saturated torques may not show as divergence."""
+    if sc.control != "zoh":
+        return None
+    try:
+        from .stability import spectral_radius
+    except ImportError:  # before the digital loop (issue 12, items 1-2)
+        return None
+    return spectral_radius(np.asarray(kp, float), np.asarray(kd, float), sc.dt,
+                           int(getattr(sc, "delay_periods", 0)), str(getattr(sc, "velocity", "measured")))
+
+
 def nondominated(F) -> np.ndarray:
     """(N,) bool: non-dominated rows, one of each set of duplicates kept (moocore)."""
     import moocore
@@ -172,6 +187,7 @@ class ValidityResult:
     settings: dict
     n_front: int
     n_evaluations: int
+    front_unstable: "float | None" = None   # fraction of front points with a nominally unstable joint
     tables: dict = field(default_factory=dict)
     reasons: tuple = ()
 
@@ -271,6 +287,8 @@ def check_validity(robot: str = "puma560", scenario: str = "realistic", seed: in
     idx = np.flatnonzero(ok)
     front = idx[nondominated(F[idx])]
     Ff, Xf = F[front], X[front]
+    rho_front = nominal_radius(sc, Xf[:, :n], Xf[:, n:])
+    front_unstable = None if rho_front is None else float((rho_front >= 1).any(1).mean())
 
     # --- objective activity
     span_rows = ~Dr[: T["span_samples"]]
@@ -300,6 +318,7 @@ def check_validity(robot: str = "puma560", scenario: str = "realistic", seed: in
             "objective": objs[j], "best_iae": F[i, j], "found_by": ("random", "nsga2")[source[i]],
             f"kp": X[i, j], "kp_side": int(side[j]), "kd": X[i, n + j], "kd_side": int(side[n + j]),
             "other_gains_on_bound": ", ".join(others),
+            **({} if rho_front is None else {"rho_nominal": float(nominal_radius(sc, X[i, j], X[i, n + j]))}),
             "span_random": span[j], "front_mean_error_rad": Ff[:, j].mean() / sc.n_samples,
             "front_min_error_rad": Ff[:, j].min() / sc.n_samples,
             "change_eps_half": ch_eps[j], "change_substeps_x2": ch_sub[j],
@@ -360,6 +379,7 @@ def check_validity(robot: str = "puma560", scenario: str = "realistic", seed: in
     for (label, p), f, d, inb, c in zip(probes, Fp, Dp, in_box, dom):
         rows.append({"probe": label, "in_box": bool(inb), "diverged": bool(d), "iae_sum": f.sum(),
                      "norm_sum": (f / ref).sum(), "front_dominated": int(c),
+                     **({} if rho_front is None else {"rho_nominal": float(nominal_radius(sc, p[:n], p[n:]).max())}),
                      "kp": " ".join(f"{v:.4g}" for v in p[:n]), "kd": " ".join(f"{v:.4g}" for v in p[n:])})
         if c and not inb:
             reasons.append(f"outside probe dominates: {label} (IAE sum {f.sum():.4g} rad) Pareto-dominates {c} of the "
@@ -390,7 +410,7 @@ def check_validity(robot: str = "puma560", scenario: str = "realistic", seed: in
 
     tables = {"objectives": objectives, "sweeps": sweeps, "probes": probe_table, "baselines": baselines}
     return ValidityResult(robot=robot, scenario=scenario, seed=int(seed), settings=cfg, n_front=len(Ff),
-                          n_evaluations=ev.n, tables=tables, reasons=tuple(reasons))
+                          n_evaluations=ev.n, front_unstable=front_unstable, tables=tables, reasons=tuple(reasons))
 
 
 def _check_names(robot, scenario) -> None:
@@ -443,7 +463,9 @@ def _header(result: ValidityResult) -> str:
     b = result.settings["budget"]
     return (f"validity of robot={result.robot} scenario={result.scenario} seed={result.seed}: NSGA-II "
             f"{b['pop_size']} x ({b['n_gen']} + 1) + random sampling at equal evaluations, "
-            f"{result.n_evaluations} simulations, in-box front of {result.n_front} points")
+            f"{result.n_evaluations} simulations, in-box front of {result.n_front} points"
+            + ("" if result.front_unstable is None else
+               f", {100 * result.front_unstable:.3g} % of them nominally unstable (spectral radius >= 1 on a joint)"))
 
 
 def _verdict(result: ValidityResult) -> list[str]:
@@ -512,6 +534,7 @@ def parse_args(argv) -> dict:
     if kw.get("seed", 0) < 0:
         raise ValueError(f"seed must be an integer >= 0, got {kw['seed']}")
     load_settings(**{k: v for k, v in kw.items() if k in BUDGET_KEYS})
+    load_scenario(kw.get("scenario", "realistic"), robot=kw.get("robot", "puma560"))   # e.g. a trajectory the robot lacks
     return kw
 
 

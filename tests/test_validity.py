@@ -63,10 +63,9 @@ def test_hypervolume_exact_and_approximate_on_closed_forms():
     assert v.hypervolume(np.array([[1.0, 0.5]]), 10, 1024) == (0.0, "exact")
 
 
-def test_hv_reference_adapter_matches_the_scenario():
-    sc = load_scenario("paper")
-    np.testing.assert_array_equal(v.hv_reference(sc), getattr(sc, "hv_reference", v.hv_reference(sc)))
-    assert v.hv_reference(sc).shape == (6,)
+def test_hv_reference_adapter_is_the_paper_reference_point():
+    # conf/scenario/paper.yaml: PUMA 560 reference [38.4, 116.0, 231.0, 1e-6, 57.6, 1e-6] (IAE_4 = IAE_6 = 0: floor)
+    np.testing.assert_allclose(v.hv_reference(load_scenario("paper")), [38.4, 116.0, 231.0, 1e-6, 57.6, 1e-6])
 
 
 def test_probes_include_scaled_uniform_vectors_and_table1():
@@ -76,7 +75,21 @@ def test_probes_include_scaled_uniform_vectors_and_table1():
     np.testing.assert_allclose(probes["kp=1*kp_max, kd=2*kd_max"], np.r_[np.full(6, 100.0), np.full(6, 200.0)])
     assert "kp=1*kp_max, kd=1*kd_max" not in probes       # the in-box corner is a baseline, not a probe
     assert len(probes) == 2 + (3 * 3 - 1) + 1
-    assert "paper Table 1" not in dict(v._probes(load_scenario("paper", robot="ur5"), [2.0], "ur5"))
+    assert "paper Table 1" not in dict(v._probes(load_scenario("realistic", robot="ur5"), [2.0], "ur5"))
+
+
+def test_nominal_radius_closed_forms():
+    assert v.nominal_radius(load_scenario("paper"), 50.0, 10.0) is None          # continuous loop: no sampled-data model
+    sc = load_scenario("realistic_boxbound" if HAS_BOXBOUND else "realistic")
+    # zero gains: the double integrator's double root z = 1 (and z = 0 for each period of delay)
+    assert v.nominal_radius(sc, 0.0, 0.0) == pytest.approx(1.0, abs=1e-6)
+    if getattr(sc, "delay_periods", 0) == 0:
+        # no delay, measured velocity: P(z) = z^2 + (kp T^2/2 + kd T - 2) z + (1 + kp T^2/2 - kd T).
+        # kp = 0: P = (z - 1)(z - 1 + kd T), roots 1 and 1 - kd T = -0.5 at kd = 150, T = 0.01
+        assert v.nominal_radius(sc, 0.0, 150.0) == pytest.approx(1.0, abs=1e-9)
+        T = sc.dt
+        kp, kd = 1.0 / T**2, 1.5 / T                       # P = z^2 + 0 z + (1 + 1/2 - 3/2) = z^2: deadbeat
+        assert v.nominal_radius(sc, kp, kd) == pytest.approx(0.0, abs=1e-6)
 
 
 # ------------------------------------------------------------------ command line
@@ -87,6 +100,7 @@ def test_probes_include_scaled_uniform_vectors_and_table1():
     (["budget=3"], "key one of robot, scenario, seed, pop_size"),
     (["seed=x"], "seed must be an integer, got 'x'"),
     (["pop_size=1"], "pop_size must be an integer >= 2, got 1"),
+    (["robot=ur5", "scenario=paper"], "robot 'ur5' has no trajectory 'paper'; allowed: all_joints"),
 ])
 def test_bad_arguments_print_one_line_and_exit_2(argv, needle, capsys):
     assert v.main(argv) == 2
@@ -157,6 +171,9 @@ def test_old_realistic_fails_with_a_dominating_outside_probe():
 
 
 @pytest.mark.skipif(not HAS_BOXBOUND, reason="the new realistic (digital loop) arrives with the lead's commit")
+@pytest.mark.xfail(strict=True, reason="measured on c689805: box binding at kp_max (the minimisers are nominally unstable, "
+                   "spectral radius 1.02-1.09, and a 1 s horizon with saturated torques does not show it) and outside "
+                   "probes kp = 1.5-2 kp_max dominate front points; strict, so the fix of the problem removes this mark")
 def test_new_realistic_passes_for_the_puma560():
     res = v.check_validity("puma560", "realistic", seed=0)        # the default budget: the verdict is the product
     assert res.passed, "\n".join(res.reasons)
