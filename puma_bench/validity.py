@@ -255,18 +255,24 @@ def _probes(sc: Scenario, scales, robot: str) -> list[tuple[str, np.ndarray]]:
     return out
 
 
-def check_validity(robot: str = "puma560", scenario: str = "realistic", seed: int = 0, **budget) -> ValidityResult:
-    """Run the validity check of ``robot`` x ``scenario`` (names of conf/robot, conf/scenario).
+def check_validity(robot: str = "puma560", scenario: "str | Scenario" = "realistic", seed: int = 0,
+                   **budget) -> ValidityResult:
+    """Run the validity check of ``robot`` x ``scenario`` (names of conf/robot, conf/scenario; or a
+    loaded :class:`Scenario`, e.g. a variant made with ``dataclasses.replace``, for that robot).
 
     ``budget``: overrides of conf/validity.yaml's budget (pop_size, n_gen, n_sweep, n_uniform,
     front_max). Raises ValueError naming the key and the allowed values for bad arguments.
     """
-    _check_names(robot, scenario)
+    if isinstance(scenario, Scenario):
+        _check_names(robot, "realistic")
+        sc, scenario = scenario, scenario.name
+    else:
+        _check_names(robot, scenario)
+        sc = load_scenario(scenario, robot=robot)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     cfg = load_settings(**budget)
     B, T = cfg["budget"], cfg["thresholds"]
-    sc = load_scenario(scenario, robot=robot)
     n, lo, hi = sc.n_joints, sc.gain_lower, sc.gain_upper
     ref = hv_reference(sc)
     names = _gain_names(n)
@@ -285,6 +291,9 @@ def check_validity(robot: str = "puma560", scenario: str = "realistic", seed: in
     ok = ~np.r_[Dr, Dg]
     source = np.r_[np.zeros(len(Fr), int), np.ones(len(Fg), int)]
     idx = np.flatnonzero(ok)
+    if len(idx) == 0:
+        raise ValueError(f"every one of the {len(F)} in-box gain vectors diverged on robot {robot!r} x scenario "
+                         f"{scenario!r}: there is no front to check")
     front = idx[nondominated(F[idx])]
     Ff, Xf = F[front], X[front]
     rho_front = nominal_radius(sc, Xf[:, :n], Xf[:, n:])
@@ -316,7 +325,7 @@ def check_validity(robot: str = "puma560", scenario: str = "realistic", seed: in
         binding = bool(bound_own) and not dead[j]
         rows.append({
             "objective": objs[j], "best_iae": F[i, j], "found_by": ("random", "nsga2")[source[i]],
-            f"kp": X[i, j], "kp_side": int(side[j]), "kd": X[i, n + j], "kd_side": int(side[n + j]),
+            "kp": X[i, j], "kp_side": int(side[j]), "kd": X[i, n + j], "kd_side": int(side[n + j]),
             "other_gains_on_bound": ", ".join(others),
             **({} if rho_front is None else {"rho_nominal": float(nominal_radius(sc, X[i, j], X[i, n + j]))}),
             "span_random": span[j], "front_mean_error_rad": Ff[:, j].mean() / sc.n_samples,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -151,6 +153,13 @@ def test_text_and_markdown_renderings(paper):
     assert all(f"- {r}" in md for r in paper.reasons)
 
 
+def test_a_loaded_scenario_variant_is_checked_under_its_own_name():
+    sc = load_scenario("paper")
+    res = v.check_validity("puma560", dataclasses.replace(sc, name="paper_variant"), seed=0, **SMALL)
+    assert res.scenario == "paper_variant" and not res.passed
+    assert v.format_text(res).splitlines()[0].startswith("validity of robot=puma560 scenario=paper_variant seed=0")
+
+
 def test_baselines_are_on_the_hv_normalisation(paper):
     b = paper.tables["baselines"].set_index("baseline")
     sc = load_scenario("paper")
@@ -171,9 +180,10 @@ def test_old_realistic_fails_with_a_dominating_outside_probe():
 
 
 @pytest.mark.skipif(not HAS_BOXBOUND, reason="the new realistic (digital loop) arrives with the lead's commit")
-@pytest.mark.xfail(strict=True, reason="measured on c689805: box binding at kp_max (the minimisers are nominally unstable, "
-                   "spectral radius 1.02-1.09, and a 1 s horizon with saturated torques does not show it) and outside "
-                   "probes kp = 1.5-2 kp_max dominate front points; strict, so the fix of the problem removes this mark")
+@pytest.mark.xfail(strict=True, reason="measured on c689805 (all five robots alike): the minimiser of every IAE_j has kp_j "
+                   "at kp_max (2468-2488 of 2490) and is nominally unstable (spectral radius 1.006-1.086; 99 % of the "
+                   "PUMA front is), since 1 s of IAE from a start on the trajectory does not show a slowly growing "
+                   "mode; probes kp = 1.5-2 kp_max dominate 5-9 front points. Strict: fixing the problem removes this mark")
 def test_new_realistic_passes_for_the_puma560():
     res = v.check_validity("puma560", "realistic", seed=0)        # the default budget: the verdict is the product
     assert res.passed, "\n".join(res.reasons)
