@@ -335,7 +335,7 @@ def check_validity(robot: str = "puma560", scenario: "str | Scenario" = "realist
         })
         if dead[j]:
             reasons.append(f"dead objective: {objs[j]} spans {span[j]:.3g} rad over the {len(Fs)} non-diverged of "
-                           f"{T['span_samples']} random in-box gain vectors (< {T['dead_span']:g} rad)")
+                           f"{min(T['span_samples'], len(Fr))} random in-box gain vectors (< {T['dead_span']:g} rad)")
         if binding:
             reasons.append(f"box binding: the best {objs[j]} found, {F[i, j]:.4g} rad, has "
                            f"{' and '.join(bound_own)} on the box boundary (within {T['boundary_rtol']:g} of the width)")
