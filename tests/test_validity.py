@@ -180,10 +180,10 @@ def test_old_realistic_fails_with_a_dominating_outside_probe():
 
 
 @pytest.mark.skipif(not HAS_BOXBOUND, reason="the new realistic (digital loop) arrives with the lead's commit")
-@pytest.mark.xfail(strict=True, reason="measured on c689805 (all five robots alike): the minimiser of every IAE_j has kp_j "
-                   "at kp_max (2468-2488 of 2490) and is nominally unstable (spectral radius 1.006-1.086; 99 % of the "
-                   "PUMA front is), since 1 s of IAE from a start on the trajectory does not show a slowly growing "
-                   "mode; probes kp = 1.5-2 kp_max dominate 5-9 front points. Strict: fixing the problem removes this mark")
+@pytest.mark.xfail(strict=True, reason="measured on 3266da4 (box = 2 x stability box / alpha): IAE_2 on the front changes "
+                   "by 12.4 % with eps halved (bar 5 %); the whole front lies outside the nominal stability region, so "
+                   "the loop is held by the smoothed Coulomb friction. On c689805 (box = stability box) it failed box "
+                   "binding instead. Strict: fixing the problem removes this mark")
 def test_new_realistic_passes_for_the_puma560():
     res = v.check_validity("puma560", "realistic", seed=0)        # the default budget: the verdict is the product
     assert res.passed, "\n".join(res.reasons)
