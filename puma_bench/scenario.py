@@ -157,7 +157,7 @@ def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "st
         encoder_resolution=resolution,
         controller_model=controller_model,
         plant_model=plant_model,
-        friction=robots.joint_friction(data) if plant["friction"] else None,
+        friction=_friction(plant["friction"], data),
         coulomb_smoothing=_positive(plant["coulomb_smoothing"], "plant.coulomb_smoothing"),
         torque_limit=robots.torque_limits(data) if plant["torque_saturation"] else None,
         reference=ref,
@@ -167,6 +167,22 @@ def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "st
         penalty=penalty,
         hv_reference=hv_ref,
     )
+
+
+FRICTION_MODES = (True, False, "viscous")
+
+
+def _friction(mode, data: dict) -> "robots.JointFriction | None":
+    """The plant's friction: the robot file's (``true``), none (``false``), or its viscous part only
+    (``viscous``: Coulomb friction left out, see conf/scenario/realistic.yaml)."""
+    if mode not in FRICTION_MODES or isinstance(mode, (int, float)) and not isinstance(mode, bool):
+        raise ValueError(f"scenario.plant.friction must be one of true, false, viscous, got {mode!r}")
+    if mode is False:
+        return None
+    fr = robots.joint_friction(data)
+    if mode == "viscous":
+        return robots.JointFriction(fr.viscous, np.zeros_like(fr.coulomb_pos), np.zeros_like(fr.coulomb_neg))
+    return fr
 
 
 def _sampling(cfg: Mapping, control: str) -> tuple[int, str, float]:

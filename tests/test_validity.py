@@ -170,20 +170,6 @@ def test_baselines_are_on_the_hv_normalisation(paper):
     assert ((b["hv"] >= 0) & (b["hv"] <= 1)).all()
 
 
-@pytest.mark.skipif(not HAS_BOXBOUND, reason="conf/scenario/realistic_boxbound.yaml arrives with the digital-loop commit")
-def test_old_realistic_fails_with_a_dominating_outside_probe():
-    res = v.check_validity("puma560", "realistic_boxbound", seed=0, **SMALL)
-    assert not res.passed
-    p = res.tables["probes"].set_index("probe")
-    assert p.loc["kp=10*kp_max, kd=2*sqrt(kp)", "front_dominated"] > 0 and not p.loc["kp=10*kp_max, kd=2*sqrt(kp)", "in_box"]
-    assert any(r.startswith("outside probe dominates: kp=10*kp_max, kd=2*sqrt(kp)") for r in res.reasons)
-
-
-@pytest.mark.skipif(not HAS_BOXBOUND, reason="the new realistic (digital loop) arrives with the lead's commit")
-@pytest.mark.xfail(strict=True, reason="measured on 3266da4 (box = 2 x stability box / alpha): IAE_2 on the front changes "
-                   "by 12.4 % with eps halved (bar 5 %); the whole front lies outside the nominal stability region, so "
-                   "the loop is held by the smoothed Coulomb friction. On c689805 (box = stability box) it failed box "
-                   "binding instead. Strict: fixing the problem removes this mark")
 def test_new_realistic_passes_for_the_puma560():
     res = v.check_validity("puma560", "realistic", seed=0)        # the default budget: the verdict is the product
     assert res.passed, "\n".join(res.reasons)

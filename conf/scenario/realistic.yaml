@@ -4,8 +4,8 @@
 # The loop. 100 Hz sampling; the controller measures the joint angles and velocities at t_k and
 # the torque it computes from them is applied through a zero-order hold one period later (its
 # computation delay: the torque of sample k acts over [t_(k+1), t_(k+2))). The plant carries the
-# 2.5 kg rated payload the controller's model does not know, the motor friction of the robot file
-# (not compensated) and joint torque saturation; the arm rests at q_i before the start.
+# 2.5 kg rated payload the controller's model does not know, the motors' viscous friction (not
+# compensated) and joint torque saturation; the arm rests at q_i before the start.
 #
 # Why the delay matters: it is the element of a real digital loop that limits useful gain. Without it
 # (scenario realistic_boxbound) the IAE falls monotonically as the gains grow, so any search box
@@ -29,13 +29,15 @@ velocity: measured
 encoder_resolution: 0.0      # rad per count of angle quantisation; 0 = none (an option, off here)
 plant:
   payload: rated             # kg at the end effector, or rated (the robot's rated_payload: PUMA 560 2.5 kg); unknown to the controller
-  friction: true
-  # Coulomb friction |G| Tc sign(qd) is smoothed to |G| (a tanh + b tanh^2), tanh = tanh(qd/eps),
-  # a = (Tc+ - Tc-)/2, b = (Tc+ + Tc-)/2: exact Tc+/Tc- away from rest, zero at rest, C-infinity.
-  # eps = 0.05 rad/s (about 1% of the peak joint speed) keeps the friction slope / inertia below
-  # 150 1/s, i.e. h*|lambda| < 0.75 for RK4 at h = 5 ms. Numerical: halving it changes every IAE on
-  # a found front by < 5 % (python -m puma_bench.validity).
-  coulomb_smoothing: 0.05    # rad/s
+  # The motor friction of the robot file, viscous part only (link side G^2 B, N m s/rad). Coulomb
+  # friction is left out of the benchmark: the simulators smooth it (tanh(qd/eps), a numerical eps),
+  # and near zero velocity that smoothed slope |G| Tc / eps acts as a large damper that holds loops
+  # the rest of the physics would not; measured with it on (eps = 0.05 rad/s): halving eps changes
+  # IAE_2 on a found front by 12 % on the PUMA 560 (5-87 % on the other arms), i.e. a numerical
+  # parameter would govern the objectives. An exact, non-smooth Coulomb model needs an event-driven
+  # integrator; `friction: true` keeps the smoothed one available (scenario realistic_boxbound).
+  friction: viscous
+  coulomb_smoothing: 0.05    # rad/s (unused with friction: viscous)
   torque_saturation: true    # +-torque_limits of the robot file
 controller:
   payload: 0.0
@@ -48,12 +50,13 @@ controller:
 # - alpha_j = min over the trajectory of M_controller,jj / M_plant,jj (CRBA of both models): the
 #   payload the controller does not know makes the plant heavier, the loop gain is alpha kp, so gains
 #   up to kp_max / alpha can be stable (PUMA 560: alpha = 0.72, 0.74, 0.67, 1, 1, 1).
-# - margin = 2: the linear analysis is frictionless, but Coulomb and viscous friction dissipate
-#   energy and let the real loop stand more gain. Measured (coordinate scans per joint, others at
-#   mid-box): the real per-joint IAE optima of the PUMA 560 lie at 1.05-1.25 x kp_max / alpha_j;
-#   without friction the wrist joints' optima fall back inside the nominal box (0.90-0.95 x).
-#   Twice the nominal bound holds every optimum found inside (python -m puma_bench.validity checks
-#   that no minimiser lies on the box and that gains beyond it do not dominate the front).
+# - margin = 2: a safety factor on a model, so that the box is never what stops the search. The
+#   real optima sit at the model's stability limit: measured per joint (coordinate scans, the other
+#   gains mid-box), the IAE_j minimisers lie at 0.9-1.0 x kp_max / alpha_j, so the nominal bound
+#   itself would bind; the real loop's limit lies a little beyond it (viscous friction, coupling,
+#   torque saturation bounding the growth). Twice the bound holds every minimiser at about half the
+#   box, and gains beyond it are worse (python -m puma_bench.validity: no minimiser on the box, no
+#   out-of-box probe dominating the front).
 # PUMA 560 (rounded up to 3 digits): kp <= [6880, 6770, 7460, 4980, 4980, 4980] 1/s^2,
 # kd <= [276, 272, 300, 200, 200, 200] 1/s. The paper's Table 1 gains lie inside.
 gains:
