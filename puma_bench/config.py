@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from .backends import BACKENDS, get_backend
-from .backends.base import RunSpec
+from .interfaces import RunSpec
 from .operators import resolve_config
 from .problem import EVALUATORS, batch_problem
 from .scenario import load_scenario

@@ -1,7 +1,8 @@
-"""Indicators on objective vectors: non-dominated sorting, hypervolume, best compromise, archive.
+"""Indicators of a run on objective vectors: hypervolume, best compromise, the all-time archive.
 
-Hypervolume is pymoo's HV indicator (moocore's exact algorithm). Objectives are first divided by
-the reference point, so HV is the dominated fraction of the box [0, ref] (in [0, 1]).
+Hypervolume is moocore's exact algorithm (through pymoo's HV indicator). Objectives are first
+divided by the reference point, so HV is the dominated fraction of the box [0, ref] (in [0, 1]).
+Dominance and non-dominated ranks: :mod:`puma_bench.pareto` (moocore).
 """
 
 from __future__ import annotations
@@ -9,23 +10,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 from pymoo.indicators.hv import HV
-from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
-_NDS = NonDominatedSorting()
-
-
-def nondominated_ranks(F: np.ndarray) -> np.ndarray:
-    """Non-dominated rank of each row (0 = first front)."""
-    F = np.asarray(F, dtype=float)
-    if len(F) == 0:
-        return np.zeros(0, dtype=int)
-    _, rank = _NDS.do(F, return_rank=True)
-    return np.asarray(rank, dtype=int)
-
-
-def nondominated_mask(F: np.ndarray) -> np.ndarray:
-    """(N,) bool: rows not dominated by any other row (duplicates all kept)."""
-    return nondominated_ranks(F) == 0
+from .pareto import nondominated_mask, nondominated_ranks  # noqa: F401  (the run's indicators use both)
 
 
 def hypervolume(F: np.ndarray, reference: np.ndarray, ideal: np.ndarray | None = None) -> float:
@@ -60,15 +46,6 @@ def best_compromise(F: np.ndarray, tol: float = 1e-12) -> int:
         return int(nd[0])
     Z = (G[:, keep] - lo[keep]) / (hi[keep] - lo[keep])
     return int(nd[np.argmin(np.linalg.norm(Z, axis=1))])
-
-
-def dominates_any(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """(len(B),) bool: row b of B is Pareto-dominated by at least one row of A (minimisation)."""
-    if len(A) == 0 or len(B) == 0:
-        return np.zeros(len(B), dtype=bool)
-    le = (A[:, None, :] <= B[None, :, :]).all(2)
-    lt = (A[:, None, :] < B[None, :, :]).any(2)
-    return (le & lt).any(0)
 
 
 @numba.njit(cache=True)

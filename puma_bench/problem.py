@@ -12,7 +12,7 @@ import hashlib
 
 import numpy as np
 
-from .backends.base import BatchProblem
+from .interfaces import BatchProblem
 from .robots import robot_data
 from .scenario import Scenario, load_scenario
 from .simulation import SimResult, closed_loop

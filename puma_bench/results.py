@@ -1,4 +1,8 @@
-"""A run's files on disk: atomic writes, and the test of completeness (see experiments/README.md)."""
+"""A run's files on disk: the one writer and the one reader of them (columns: :mod:`puma_bench.schema`).
+
+Writes are atomic (temp file + rename), so an interrupted run never looks complete; a run is complete
+when its summary.json (written last) says so and its tables exist (see experiments/README.md).
+"""
 
 from __future__ import annotations
 
@@ -10,11 +14,18 @@ from typing import Any
 
 import pandas as pd
 
-SUMMARY = "summary.json"
-ERROR = "error.json"
-TABLES = ("history.parquet", "population.parquet", "archive.parquet")
-_UMASK = os.umask(0)
-os.umask(_UMASK)
+from . import schema
+from .schema import ERROR, SUMMARY, TABLES
+
+__all__ = ["ERROR", "SUMMARY", "TABLES", "write_table", "write_run", "write_json", "read_table", "read_summary",
+           "read_json", "config_digest", "clear_partial"]
+
+
+def _umask() -> int:
+    """The process umask (reading it means setting it: set it back at once; read per write, not at import)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _atomic(path: Path, write) -> Path:
@@ -25,7 +36,7 @@ def _atomic(path: Path, write) -> Path:
     os.close(fd)
     try:
         write(tmp)
-        os.chmod(tmp, 0o666 & ~_UMASK)   # mkstemp makes 0600; results are as readable as any file
+        os.chmod(tmp, 0o666 & ~_umask())   # mkstemp makes 0600; results are as readable as any file
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -33,8 +44,45 @@ def _atomic(path: Path, write) -> Path:
     return path
 
 
-def write_parquet(df: pd.DataFrame, path: Path) -> Path:
-    return _atomic(path, lambda tmp: df.to_parquet(tmp, index=False))
+def _conform(df: pd.DataFrame, table: str, n_joints: int) -> pd.DataFrame:
+    """``df`` with exactly the schema's columns, in order, cast to the schema's dtypes; ValueError otherwise."""
+    want = schema.columns(table, n_joints)
+    missing = [c for c in want if c not in df.columns]
+    extra = [c for c in df.columns if c not in want]
+    if missing or extra:
+        raise ValueError(f"{table}: columns differ from the schema (missing {missing}, unexpected {extra})")
+    return df[list(want)].astype(want)
+
+
+def write_table(df: pd.DataFrame, run_dir: Path, table: str, n_joints: int) -> Path:
+    """Write one of the run's tables (``schema.TABLES``) after checking it against the schema."""
+    out = _conform(df, table, n_joints)
+    return _atomic(Path(run_dir) / table, lambda tmp: out.to_parquet(tmp, index=False))
+
+
+def write_run(run_dir: Path, n_joints: int, *, history: pd.DataFrame | None, population: pd.DataFrame,
+              archive: pd.DataFrame, summary: dict[str, Any] | None) -> Path:
+    """Write a run's files, the summary last (its presence marks the run complete). The one writer of
+    run folders: the run uses it, and so do the synthetic runs of the tests (``history=None`` or
+    ``summary=None`` leave that file out, to fake an incomplete run)."""
+    run_dir = Path(run_dir)
+    if summary is not None:
+        _check_summary(summary)
+    if history is not None:
+        write_table(history, run_dir, schema.HISTORY, n_joints)
+    write_table(population, run_dir, schema.POPULATION, n_joints)
+    write_table(archive, run_dir, schema.ARCHIVE, n_joints)
+    if summary is not None:
+        write_json(summary, run_dir / SUMMARY)
+    return run_dir
+
+
+def _check_summary(summary: dict[str, Any]) -> None:
+    if summary.get("status") == "complete":
+        missing = [k for k in schema.SUMMARY_KEYS if k not in summary]
+        if missing:
+            raise ValueError(f"{SUMMARY}: missing keys {missing}")
+    json.dumps(summary, allow_nan=False)  # fail before writing anything if a value is not finite
 
 
 def write_json(data: dict[str, Any], path: Path) -> Path:
@@ -59,12 +107,31 @@ def config_digest(cfg: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()
 
 
+def read_json(path: Path) -> Any:
+    """A JSON file's content; OSError / ValueError if unreadable."""
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def read_table(run_dir: Path, table: str, n_joints: int | None = None) -> pd.DataFrame:
+    """One of the run's tables, checked against the schema (``n_joints`` None: inferred from the
+    objective columns). Raises ValueError naming what is missing, OSError if unreadable."""
+    df = pd.read_parquet(Path(run_dir) / table)
+    if n_joints is None:
+        n_joints = sum(1 for c in schema.objective_names(len(df.columns)) if c in df.columns)
+        if n_joints == 0:
+            raise ValueError(f"{table}: no objective columns (iae1, iae2, ...)")
+    missing = [c for c in schema.columns(table, n_joints) if c not in df.columns]
+    if missing:
+        raise ValueError(f"{table}: missing columns {missing}")
+    return df
+
+
 def read_summary(run_dir: Path) -> dict | None:
     """The run's summary if the run is complete (valid summary.json with status complete and its tables), else None."""
     run_dir = Path(run_dir)
     try:
-        with open(run_dir / SUMMARY) as fh:
-            summary = json.load(fh)
+        summary = read_json(run_dir / SUMMARY)
     except (OSError, ValueError):
         return None
     if not isinstance(summary, dict) or summary.get("status") != "complete":

@@ -3,52 +3,23 @@ feeds the trackers, prints progress, and writes the run's tables (see experiment
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import json
 import platform
-import subprocess
 import time
-from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
 import pandas as pd
 
-from . import results
+from . import results, schema
 from .backends import get_backend
-from .backends.base import Generation, RunResult, RunSpec
+from .interfaces import Generation, GenerationStats, RunMeta, RunResult, RunSpec, Tracker
 from .metrics import Archive, best_compromise, hypervolume, nondominated_ranks
 from .problem import batch_problem, hv_reference, simulate
+from .provenance import git_commit, package_versions
 from .scenario import Scenario, load_scenario
-from .tracking.base import GenerationStats, RunMeta, Tracker
-
-VERSIONED = ("puma-bench", "numpy", "pin", "pymoo", "deap", "numba", "hydra-core", "rerun-sdk", "pandas", "scipy")
-
-
-def package_versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for name in VERSIONED:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            pass
-    return out
-
-
-def git_commit() -> str | None:
-    try:
-        res = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
-                             cwd=Path(__file__).resolve().parent)
-        return res.stdout.strip() or None if res.returncode == 0 else None
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-
-
-def names(n_joints: int) -> tuple[list[str], list[str]]:
-    """Decision-variable and objective column names: kp1..kpn, kd1..kdn and iae1..iaen."""
-    var = [f"kp{j}" for j in range(1, n_joints + 1)] + [f"kd{j}" for j in range(1, n_joints + 1)]
-    return var, [f"iae{j}" for j in range(1, n_joints + 1)]
 
 
 class RunObserver:
@@ -98,7 +69,7 @@ class RunObserver:
 
 
 def _tables(res: RunResult, archive: Archive, n_joints: int) -> tuple[pd.DataFrame, pd.DataFrame]:
-    var, obj = names(n_joints)
+    var, obj = schema.variable_names(n_joints), schema.objective_names(n_joints)
     pop = pd.DataFrame(np.hstack([res.X, res.F]), columns=var + obj)
     pop["nondominated"] = res.nondominated
     pop["diverged"] = res.diverged
@@ -129,7 +100,7 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
                    n_gen=int(cfg["n_gen"]), seed=int(cfg["seed"]), options=cfg["backend"])
     backend = get_backend(cfg["backend"]["name"])
     backend.check(problem, spec)
-    var, obj = names(scenario.n_joints)
+    var, obj = schema.variable_names(scenario.n_joints), schema.objective_names(scenario.n_joints)
     meta = RunMeta(run_dir=run_dir, experiment=str(cfg["experiment_name"]), algorithm=spec.algorithm["name"],
                    operators=spec.operators["name"], backend=backend.name, seed=spec.seed, scenario=scenario.name,
                    robot=robot, pop_size=spec.pop_size, n_gen=spec.n_gen, config_yaml=config_yaml,
@@ -138,21 +109,19 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
     archive_rng = np.random.default_rng([spec.seed, 0x0A4C])
     observer = RunObserver(scenario, spec.n_gen, archive_rng, int(cfg["archive_mc_samples"]), list(trackers), say,
                            int(cfg.get("print_every", 1)))
-    for tr in trackers:
-        tr.start(meta)
-    res = backend.run(problem, spec, observer)
-    best = best_compromise(res.F)
-    sim = simulate(res.X[best : best + 1], scenario, record=True, evaluator="pinocchio")
-    t0 = time.perf_counter()
-    for tr in trackers:
-        tr.finish(res, res.X[best], sim, scenario)
-    for tr in trackers:
-        tr.close()
-    tracking_time = observer.tracking_time + time.perf_counter() - t0
+    with contextlib.ExitStack() as stack:   # every started tracker is closed, whatever happens
+        for tr in trackers:
+            tr.start(meta)
+            stack.callback(tr.close)
+        res = backend.run(problem, spec, observer)
+        best = best_compromise(res.F)
+        sim = simulate(res.X[best : best + 1], scenario, record=True, evaluator="pinocchio")
+        t0 = time.perf_counter()
+        for tr in trackers:
+            tr.finish(res, res.X[best], sim, scenario)
+        stack.close()
+        tracking_time = observer.tracking_time + time.perf_counter() - t0
     pop, arc = _tables(res, observer.archive, scenario.n_joints)
-    results.write_parquet(observer.history(), run_dir / "history.parquet")
-    results.write_parquet(pop, run_dir / "population.parquet")
-    results.write_parquet(arc, run_dir / "archive.parquet")
     last = observer.last
     summary = {
         "status": "complete", "seed": spec.seed, "experiment": meta.experiment, "scenario": scenario.name,
@@ -169,6 +138,6 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
         "platform": platform.platform(),
         **(extra or {}),
     }
-    json.dumps(summary, allow_nan=False)  # fail here, not half-way through writing, if anything is not finite
-    results.write_json(summary, run_dir / results.SUMMARY)
+    results.write_run(run_dir, scenario.n_joints, history=observer.history(), population=pop, archive=arc,
+                      summary=summary)
     return summary

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from puma_bench.backends import get_backend
-from puma_bench.backends.base import RunSpec
-from puma_bench.metrics import dominates_any, hypervolume, nondominated_mask
+from puma_bench.interfaces import RunSpec
+from puma_bench.metrics import hypervolume, nondominated_mask
 from puma_bench.paths import load_group
 from puma_bench.problem import batch_problem, evaluate, hv_reference
 from puma_bench.scenario import load_scenario
@@ -17,6 +17,10 @@ COMBOS = [("pymoo", a, o) for a in ("nsga2", "nsga3", "moead", "smsemoa", "agemo
           for o in ("realvalued", "realvalued_line", "sbx_pm")] + [("deap", "nsga2", o)
                                                                  for o in ("realvalued", "realvalued_line", "sbx_pm")]
 
+
+def dominates_any(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """(len(B),) bool: row b of B is Pareto-dominated by some row of A (the definition, brute force)."""
+    return np.array([any(np.all(a <= b) and np.any(a < b) for a in A) for b in B], dtype=bool)
 
 def spec(algorithm="nsga2", operators="sbx_pm", pop_size=8, n_gen=2, seed=0):
     return RunSpec(algorithm=load_group("algorithm", algorithm), operators=load_group("operators", operators),
@@ -39,7 +43,7 @@ def test_every_combination_returns_a_valid_front(backend, algorithm, operators):
     assert res.X.shape == (n, 12) and res.F.shape == (n, 6) and n >= 6
     assert np.all(res.X >= PROBLEM.xl) and np.all(res.X <= PROBLEM.xu)
     np.testing.assert_array_equal(res.F, evaluate(res.X, "realistic", evaluator=EVALUATOR))  # F belongs to X
-    front = res.front_F
+    front = res.F[res.nondominated]
     assert len(front) >= 1 and not dominates_any(res.F, front).any()
     assert dominates_any(front, res.F[~res.nondominated]).all()
     # one report for the initial population and one per generation, evaluations counted

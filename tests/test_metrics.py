@@ -7,7 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from puma_bench.metrics import Archive, best_compromise, dominates_any, hypervolume, nondominated_mask, weakly_dominated
+from puma_bench.metrics import Archive, best_compromise, hypervolume, nondominated_mask, weakly_dominated
+from puma_bench.pareto import nondominated_ranks
 
 
 def test_hypervolume_of_hand_computable_sets():
@@ -30,8 +31,17 @@ def test_hypervolume_of_hand_computable_sets():
 def test_compiled_weak_dominance_equals_the_definition(A, B):
     expected = np.array([any(np.all(a <= b) for a in A) for b in B])
     np.testing.assert_array_equal(weakly_dominated(A, B), expected)
-    strict = np.array([any(np.all(a <= b) and np.any(a < b) for a in A) for b in B])
-    np.testing.assert_array_equal(dominates_any(A, B), strict)
+
+
+@settings(max_examples=60, deadline=None)
+@given(arrays(np.float64, st.tuples(st.integers(1, 40), st.integers(2, 6)), elements=st.integers(0, 4).map(float)))
+def test_moocore_ranks_equal_pymoo_nondominated_sorting(F):
+    """pareto.nondominated_ranks (moocore) is pymoo's fast non-dominated sort, ties included."""
+    from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+
+    _, rank = NonDominatedSorting().do(F, return_rank=True)
+    np.testing.assert_array_equal(nondominated_ranks(F), rank)
+    np.testing.assert_array_equal(nondominated_mask(F), np.asarray(rank) == 0)
 
 
 def brute_force_archive(F, diverged, budget):

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from puma_bench.backends.base import Generation, RunResult
+from puma_bench.interfaces import Generation, RunResult
 from puma_bench.scenario import load_scenario
 from puma_bench.simulation import closed_loop
 from puma_bench.tracking import rerun_tracker as rt

@@ -11,7 +11,7 @@ import pytest
 
 from puma_bench import kernel
 from puma_bench.backends import get_backend
-from puma_bench.backends.base import RunSpec
+from puma_bench.interfaces import RunSpec
 from puma_bench.paths import load_group
 from puma_bench.problem import batch_problem, simulate
 from puma_bench.results import read_summary

@@ -10,93 +10,12 @@ end); the operators are pymoo operators and also offer numpy cores that the DEAP
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 
-
-@dataclass(frozen=True)
-class BatchProblem:
-    """What a back end needs of the tuning problem.
-
-    evaluate: (N, n_var) gains -> ((N, n_obj) objectives, (N,) bool diverged), one batched call.
-    """
-
-    evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
-    xl: np.ndarray
-    xu: np.ndarray
-    n_obj: int
-
-    @property
-    def n_var(self) -> int:
-        return len(self.xl)
-
-
-@dataclass(frozen=True)
-class Generation:
-    """One report to the observer.
-
-    index: 0 for the initial population, g after generation g.
-    n_evals: evaluations so far (including this generation's).
-    X, F, diverged: the current population (N, n_var), (N, n_obj), (N,).
-    new_X, new_F, new_diverged: the solutions evaluated since the last report (the offspring; at
-        index 0 the initial population) -- for the all-time archive.
-    wall_time: s since the run started (evaluation included).
-    eval_time: s spent inside the batched evaluation so far.
-    """
-
-    index: int
-    n_evals: int
-    X: np.ndarray
-    F: np.ndarray
-    diverged: np.ndarray
-    new_X: np.ndarray
-    new_F: np.ndarray
-    new_diverged: np.ndarray
-    wall_time: float
-    eval_time: float
-
-
-class Observer(Protocol):
-    def on_generation(self, gen: Generation) -> None: ...
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """Final population and its non-dominated subset."""
-
-    X: np.ndarray
-    F: np.ndarray
-    diverged: np.ndarray
-    nondominated: np.ndarray     # (N,) bool mask into X/F
-    n_evals: int
-    wall_time: float             # s
-    eval_time: float             # s inside the batched evaluation
-
-    @property
-    def front_X(self) -> np.ndarray:
-        return self.X[self.nondominated]
-
-    @property
-    def front_F(self) -> np.ndarray:
-        return self.F[self.nondominated]
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """Everything but the problem: algorithm and operator settings, budget, seed.
-
-    algorithm: {"name": "nsga2" | ..., extra algorithm options}; operators: {"name": ...,
-    "crossover": {...}, "mutation": {...}, "repair": ...} as in conf/operators/*.yaml.
-    """
-
-    algorithm: Mapping[str, Any]
-    operators: Mapping[str, Any]
-    pop_size: int
-    n_gen: int
-    seed: int
-    options: Mapping[str, Any] = field(default_factory=dict)
+# the shared types live in the problem layer; named here too because they are the back ends' interface
+from ..interfaces import BatchProblem, Generation, Observer, RunResult, RunSpec  # noqa: F401
 
 
 class Backend(Protocol):

@@ -29,7 +29,7 @@ from deap.tools import crossover as deap_crossover
 from deap.tools import emo as deap_emo
 from deap.tools import mutation as deap_mutation
 
-from ..metrics import nondominated_mask
+from ..pareto import nondominated_mask
 from ..operators import make_numpy_operators, resolve_config
 from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation
 

@@ -21,7 +21,7 @@ from pymoo.core.problem import Problem
 from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.util.ref_dirs import get_reference_directions
 
-from ..metrics import nondominated_mask
+from ..pareto import nondominated_mask
 from ..operators import make_pymoo_operators
 from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation
 

@@ -215,7 +215,6 @@ def build_section(key, runs: list[Run], opts: Options) -> Section:
     sec.hv_method, sec.mc_samples = method, (opts.mc_samples if method == "mc" else 0)
     R = ind.igd_reference(norm.front_normalised, opts.igd_max_ref, opts.mc_seed)
     sec.igd_ref_size = len(R)
-    sec._igd_ref = R
     for r, (ZA, ZP), (nda, ndp) in zip(usable, Zs, nd_sizes):
         curve = engine.curve(ZA, r.found_at)
         hvp, hvp_se = engine.value(ZP)

@@ -11,18 +11,18 @@ and counted (``Run.counts``), so no NaN or inf reaches an indicator, a table or 
 
 from __future__ import annotations
 
-import json
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .. import results, schema
+
 #: summary.json fields that identify a group of runs (the default grouping of the report).
 GROUP_FACTORS = ("backend", "algorithm", "operators", "pop_size", "n_gen")
-_RUN_MARKERS = ("summary.json", "error.json")
+_RUN_MARKERS = (schema.SUMMARY, schema.ERROR)
 
 
 @dataclass
@@ -42,7 +42,7 @@ class Run:
     summary: dict
     objective_names: list[str]
     archive_F: np.ndarray           # (M, n) every non-dominated solution ever evaluated
-    archive_X: np.ndarray           # (M, 2n) gains, empty (M, 0) if the columns are absent
+    archive_X: np.ndarray           # (M, 2n) gains kp1..kpn, kd1..kdn
     found_at: np.ndarray            # (M,) int evaluation count at which each archive row was found
     population_F: np.ndarray        # (P, n) final population, diverged and non-finite rows removed
     history: pd.DataFrame | None
@@ -103,11 +103,11 @@ def find_run_dirs(paths) -> list[Path]:
 
 
 def _error_message(d: Path) -> str | None:
-    f = d / "error.json"
+    f = d / schema.ERROR
     if not f.is_file():
         return None
     try:
-        err = json.loads(f.read_text())
+        err = results.read_json(f)
     except (OSError, ValueError) as exc:
         return f"error.json unreadable ({exc.__class__.__name__})"
     if not isinstance(err, dict):
@@ -118,33 +118,15 @@ def _error_message(d: Path) -> str | None:
     return text[:300] if text else None
 
 
-def _objective_columns(df: pd.DataFrame, n_obj: int | None) -> list[str]:
-    cols = sorted((c for c in df.columns if re.fullmatch(r"iae\d+", str(c))), key=lambda c: int(c[3:]))
-    if n_obj is not None:
-        want = [f"iae{j}" for j in range(1, n_obj + 1)]
-        missing = [c for c in want if c not in df.columns]
-        if missing:
-            raise ValueError(f"missing objective columns {missing}")
-        return want
-    if not cols:
-        raise ValueError("no iae<j> objective columns")
-    return cols
-
-
-def _gain_columns(df: pd.DataFrame, n: int) -> list[str]:
-    want = [f"kp{j}" for j in range(1, n + 1)] + [f"kd{j}" for j in range(1, n + 1)]
-    return want if all(c in df.columns for c in want) else []
-
-
 def load_run(d: Path) -> Run | Skipped:
     """Read one run folder; a :class:`Skipped` (never an exception) if it is not a usable complete run."""
     d = Path(d)
     err = _error_message(d)
-    sfile = d / "summary.json"
+    sfile = d / schema.SUMMARY
     if not sfile.is_file():
         return Skipped(d, "failed (error.json, no summary.json)" if err else "no summary.json (running, killed or failed)", err)
     try:
-        summary = json.loads(sfile.read_text())
+        summary = results.read_json(sfile)
     except (OSError, ValueError) as exc:
         return Skipped(d, f"summary.json unreadable ({exc.__class__.__name__})", err)
     if not isinstance(summary, dict):
@@ -154,12 +136,10 @@ def load_run(d: Path) -> Run | Skipped:
     try:
         n_obj = summary.get("n_obj")
         n_obj = int(n_obj) if n_obj is not None else None
-        arch = pd.read_parquet(d / "archive.parquet")
-        pop = pd.read_parquet(d / "population.parquet")
-        ocols = _objective_columns(arch, n_obj)
-        _objective_columns(pop, len(ocols))
-        if "found_at" not in arch.columns:
-            raise ValueError("archive.parquet has no found_at column")
+        arch = results.read_table(d, schema.ARCHIVE, n_obj)
+        n_obj = sum(1 for c in arch.columns if c in schema.objective_names(len(arch.columns)))
+        pop = results.read_table(d, schema.POPULATION, n_obj)
+        ocols = schema.objective_names(n_obj)
     except Exception as exc:  # noqa: BLE001 - any unreadable table makes the run unusable
         return Skipped(d, f"unreadable tables: {exc.__class__.__name__}: {' '.join(str(exc).split())[:200]}", err)
     n = len(ocols)
@@ -169,24 +149,21 @@ def load_run(d: Path) -> Run | Skipped:
     fa = pd.to_numeric(arch["found_at"], errors="coerce").to_numpy(dtype=float)
     ok = np.isfinite(AF).all(1) & np.isfinite(fa)
     counts["archive_nonfinite"] = int((~ok).sum())
-    gcols = _gain_columns(arch, n)
-    AX = arch[gcols].to_numpy(dtype=float)[ok] if gcols else np.empty((int(ok.sum()), 0))
+    AX = arch[schema.variable_names(n)].to_numpy(dtype=float)[ok]
     AF, fa = AF[ok], fa[ok].astype(np.int64)
 
     PF = pop[ocols].to_numpy(dtype=float)
     ok = np.isfinite(PF).all(1)
     counts["population_nonfinite"] = int((~ok).sum())
-    if "diverged" in pop.columns:
-        div = pop["diverged"].fillna(False).to_numpy(dtype=bool)
-        counts["population_diverged"] = int((div & ok).sum())
-        ok &= ~div
+    div = pop["diverged"].fillna(False).to_numpy(dtype=bool)
+    counts["population_diverged"] = int((div & ok).sum())
+    ok &= ~div
     PF = PF[ok]
 
     history = None
-    hfile = d / "history.parquet"
-    if hfile.is_file():
+    if (d / schema.HISTORY).is_file():
         try:
-            history = pd.read_parquet(hfile)
+            history = results.read_table(d, schema.HISTORY, n)
             num = history.select_dtypes("number")
             counts["history_nonfinite_cells"] = int((~np.isfinite(num.to_numpy(dtype=float))).sum())
         except Exception:  # noqa: BLE001
@@ -207,7 +184,7 @@ def load_run(d: Path) -> Run | Skipped:
         return Skipped(d, "no evaluation count (n_evals) in summary, history or archive", err)
     names = summary.get("objective_names")
     if not (isinstance(names, list) and len(names) == n):
-        names = [f"IAE_{j}" for j in range(1, n + 1)]
+        names = schema.objective_names(n)
     return Run(d, summary, [str(x) for x in names], AF, AX, fa, PF, history, n_evals, counts)
 
 

@@ -15,7 +15,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..metrics import hypervolume, nondominated_mask
+from .. import results, schema
+from ..metrics import hypervolume
+from ..pareto import nondominated_mask
 
 HV_REFERENCE = {
     "realistic": [35.0, 43.2, 64.2, 0.0159, 47.0, 0.000303],
@@ -62,14 +64,13 @@ def write_run(path, *, archive_F, found_at=None, population_F=None, scenario: st
     div = np.zeros(len(P), bool) if diverged is None else np.asarray(diverged, bool)
     AX = _gains(len(A), n, rng) if archive_X is None else np.asarray(archive_X, float)
     PX = _gains(len(P), n, rng) if population_X is None else np.asarray(population_X, float)
-    kp = [f"kp{j}" for j in range(1, n + 1)]
-    kd = [f"kd{j}" for j in range(1, n + 1)]
-    iae = [f"iae{j}" for j in range(1, n + 1)]
+    var, obj = schema.variable_names(n), schema.objective_names(n)
 
-    arch = pd.DataFrame(np.hstack([AX, A]), columns=kp + kd + iae)
+    arch = pd.DataFrame(np.hstack([AX, A]), columns=var + obj)
     arch["found_at"] = found_at.astype(np.int64)
-    arch.to_parquet(path / "archive.parquet", index=False)
-    pop = pd.DataFrame(np.hstack([PX, P]), columns=kp + kd + iae)
+    arch["dominated_at"] = np.zeros(len(A), dtype=np.int64)   # given fronts: nothing evicted
+    arch["final"] = True
+    pop = pd.DataFrame(np.hstack([PX, P]), columns=var + obj)
     finite = np.isfinite(P).all(1)
     nd = np.zeros(len(P), bool)
     if finite.any():
@@ -77,9 +78,9 @@ def write_run(path, *, archive_F, found_at=None, population_F=None, scenario: st
     pop["nondominated"] = nd
     pop["diverged"] = div
     pop["rank"] = np.where(nd, 0, 1).astype(np.int64)
-    pop.to_parquet(path / "population.parquet", index=False)
 
     href = _hv_reference(scenario, n, A)
+    history = None
     if write_history:
         rows = []
         exact = len(A) <= 150  # the stored hv of big synthetic archives is a cheap stand-in (the report recomputes HV)
@@ -88,21 +89,22 @@ def write_run(path, *, archive_F, found_at=None, population_F=None, scenario: st
             ne = min(n_evals, pop_size * (g + 1))
             sub = A[found_at <= ne]
             ok = sub[np.isfinite(sub).all(1)]
-            row = {"generation": g, "n_evals": ne, "hv": hv(ok), "archive_hv": hv(ok), "archive_size": len(ok),
-                   "n_diverged": 0, "wall_time": wall_time * (g + 1) / (n_gen + 1),
+            row = {"generation": g, "n_evals": ne, "hv": hv(ok), "archive_hv": hv(ok), "archive_hv_se": 0.0,
+                   "archive_size": len(ok), "n_diverged": 0, "wall_time": wall_time * (g + 1) / (n_gen + 1),
                    "eval_time": 0.8 * wall_time * (g + 1) / (n_gen + 1)}
             for j in range(n):
-                row[f"iae{j + 1}_min"] = float(ok[:, j].min()) if len(ok) else 0.0
-                row[f"iae{j + 1}_median"] = float(np.median(ok[:, j])) if len(ok) else 0.0
+                row[f"{obj[j]}_min"] = float(ok[:, j].min()) if len(ok) else 0.0
+                row[f"{obj[j]}_median"] = float(np.median(ok[:, j])) if len(ok) else 0.0
             rows.append(row)
-        pd.DataFrame(rows).to_parquet(path / "history.parquet", index=False)
+        history = pd.DataFrame(rows)
 
     cfg = (f"seed: {seed}\nscenario:\n  name: {scenario}\nrobot:\n  name: {robot}\nalgorithm:\n  name: {algorithm}\n"
-           f"  pop_size: {pop_size}\n  n_gen: {n_gen}\noperators:\n  name: {operators}\nbackend:\n  name: {backend}\n")
+           f"pop_size: {pop_size}\nn_gen: {n_gen}\noperators:\n  name: {operators}\nbackend:\n  name: {backend}\n")
     (path / ".hydra" / "config.yaml").write_text(cfg)
     (path / ".hydra" / "overrides.yaml").write_text(f"- operators={operators}\n- seed={seed}\n")
     if error is not None:
-        (path / "error.json").write_text(json.dumps(error))
+        results.write_json(error, path / schema.ERROR)
+    summary = None
     if status is not None:
         ok = A[np.isfinite(A).all(1)]
         bc = int(np.argmin(np.linalg.norm(ok / np.where(ok.max(0) > 0, ok.max(0), 1.0), axis=1))) if len(ok) else 0
@@ -111,17 +113,18 @@ def write_run(path, *, archive_F, found_at=None, population_F=None, scenario: st
             "algorithm": algorithm, "operators": operators, "backend": backend, "evaluator": "numba",
             "pop_size": pop_size, "n_gen": n_gen, "n_evals": n_evals,
             "final_hv": hypervolume(P[finite], href) if finite.any() and finite.sum() <= 150 else 0.5,
-            "final_archive_hv": hypervolume(ok, href) if 0 < len(ok) <= 150 else 0.5,
-            "hv_reference": list(map(float, href)), "n_obj": n,
-            "objective_names": [f"IAE_{j}" for j in range(1, n + 1)],
-            "variable_names": kp + kd, "wall_time": wall_time, "eval_time": 0.8 * wall_time,
-            "best_compromise": {"gains": AX[bc].tolist() if len(AX) else [], "iae": ok[bc].tolist() if len(ok) else []},
-            "versions": {"puma_bench": "0.1.0", "pymoo": "0.6.2", "numpy": np.__version__},
-            "git_commit": "0000000synthetic", "status": status,
-            "command": f"python -m puma_bench operators={operators} seed={seed} algorithm.pop_size={pop_size}",
+            "final_archive_hv": hypervolume(ok, href) if 0 < len(ok) <= 150 else 0.5, "final_archive_hv_se": 0.0,
+            "archive_size": len(ok), "hv_reference": list(map(float, href)), "n_obj": n,
+            "objective_names": obj, "variable_names": var, "wall_time": wall_time, "eval_time": 0.8 * wall_time,
+            "tracking_time": 0.0, "n_diverged_total": int(div.sum()),
+            "best_compromise": {"gains": dict(zip(var, map(float, AX[bc]))) if len(AX) else {},
+                                "iae": dict(zip(obj, map(float, ok[bc]))) if len(ok) else {}},
+            "versions": {"puma-bench": "0.1.0", "pymoo": "0.6.2", "numpy": np.__version__},
+            "git_commit": "0000000synthetic", "status": status, "platform": "synthetic",
+            "command": f"python -m puma_bench operators={operators} seed={seed} pop_size={pop_size} n_gen={n_gen}",
         }
         summary.update(summary_extra or {})
-        (path / "summary.json").write_text(json.dumps(summary))
+    results.write_run(path, n, history=history, population=pop, archive=arch, summary=summary)
     return path
 
 

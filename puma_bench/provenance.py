@@ -1,0 +1,43 @@
+"""Where a result came from: the git commit of the code and the versions of the packages.
+
+One function each, shared by the run (``summary.json``) and the report's reproducibility footer.
+"""
+
+from __future__ import annotations
+
+import platform
+import subprocess
+from importlib import metadata
+from pathlib import Path
+
+#: the packages whose versions a run records
+RUN_PACKAGES = ("puma-bench", "numpy", "pin", "pymoo", "deap", "numba", "hydra-core", "rerun-sdk", "pandas", "scipy")
+
+
+def package_versions(packages=RUN_PACKAGES) -> dict[str, str]:
+    """{"python": version, package: version} for the installed ones of ``packages``."""
+    out = {"python": platform.python_version()}
+    for name in packages:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+def git_commit(where: Path | None = None, *, mark_dirty: bool = False) -> str | None:
+    """HEAD of the checkout holding ``where`` (default: this package), None outside a git checkout or
+    without git; ``mark_dirty`` appends " (with uncommitted changes)" when tracked files differ."""
+    cwd = Path(where) if where is not None else Path(__file__).resolve().parent
+    try:
+        res = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, cwd=cwd)
+        head = res.stdout.strip() if res.returncode == 0 else ""
+        if not head:
+            return None
+        if mark_dirty:
+            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                                   text=True, timeout=10, cwd=cwd).stdout.strip()
+            head += " (with uncommitted changes)" if dirty else ""
+        return head
+    except (OSError, subprocess.SubprocessError):
+        return None
