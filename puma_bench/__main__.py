@@ -13,15 +13,14 @@ import sys
 import traceback
 from pathlib import Path
 
-from .tracking.rerun_tracker import disable_analytics  # noqa: E402  (rerun 0.41 reads ~/.config/rerun/analytics.json)
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from hydra.errors import HydraException
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
-disable_analytics()
-
-import hydra  # noqa: E402
-from hydra.core.hydra_config import HydraConfig  # noqa: E402
-from omegaconf import DictConfig, OmegaConf  # noqa: E402
-
-from .paths import conf_dir  # noqa: E402
+from .config import ConfigError
+from .paths import conf_dir
 
 _RANGE = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<a>-?\d+)\.\.(?P<b>-?\d+)$")
 _RANGEISH = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<value>-?\d*\.\.-?\d*)$")
@@ -58,13 +57,11 @@ def rewrite_ranges(args: list[str], multirun: bool = True) -> list[str]:
     return out
 
 
-MAX_CHECKED = 400   # configs validated up front at most (a sweep larger than that is checked on a sample)
-
-
 def _configs_to_check(overrides: list[str]):
-    """The configs the call would run: every combination of the swept values (Hydra's and the
-    experiment's own ``hydra.sweeper.params``), seeds aside -- a seed never makes a config invalid
-    beyond its own range, so each seed value is checked once with the others' first values."""
+    """The configs the call would run, every combination of the swept values (Hydra's and the
+    experiment's own ``hydra.sweeper.params``), Hydra's parser expanding each sweep. Hydra composes
+    once per combination of swept config *groups* (``operators=a,b``); the swept values of plain
+    keys (``pop_size=20..400``) are set on a copy of that config, so a long sweep costs no composes."""
     import itertools
 
     from hydra import compose, initialize_config_dir
@@ -82,15 +79,25 @@ def _configs_to_check(overrides: list[str]):
         for key, value in params.items():
             if key not in sweeps:
                 sweeps[key] = list(parser.parse_overrides([f"{key}={value}"])[0].sweep_string_iterator())
-        seeds = sweeps.pop("seed", [])
-        keys = list(sweeps)
-        combos = list(itertools.islice(itertools.product(*sweeps.values()), MAX_CHECKED))
-        first = [f"{k}={v[0]}" for k, v in sweeps.items()]
-        for combo in combos:
-            yield compose("config", overrides=fixed + [f"{k}={v}" for k, v in zip(keys, combo)]
-                          + ([f"seed={seeds[0]}"] if seeds else []))
-        for seed in seeds[1:]:
-            yield compose("config", overrides=fixed + first + [f"seed={seed}"])
+        if not sweeps:
+            return
+        groups = {k: v for k, v in sweeps.items() if _is_group(k)}
+        plain = {k: v for k, v in sweeps.items() if k not in groups}
+        for gcombo in itertools.product(*groups.values()):
+            composed = compose("config", overrides=fixed + [f"{k}={v}" for k, v in zip(groups, gcombo)]
+                               + [f"{k}={v[0]}" for k, v in plain.items()])
+            for combo in itertools.product(*plain.values()):
+                job = composed.copy()
+                for key, value in zip(plain, combo):
+                    OmegaConf.update(job, key.lstrip("+"), parser.parse_override(f"{key}={value}").value(),
+                                     merge=True, force_add=key.startswith("+"))
+                yield job
+
+
+def _is_group(key: str) -> bool:
+    """A config group of the app (``operators``, ``robot``, ``experiment``, ...), or one of Hydra's."""
+    key = key.lstrip("+~").split("@")[0]
+    return (conf_dir() / key).is_dir() or key.startswith("hydra/")
 
 
 def check_overrides(overrides: list[str]) -> bool:
@@ -161,18 +168,14 @@ def main(argv: list[str] | None = None) -> None:
         if not inspect_only:
             if check_overrides([a for a in args if not a.startswith("-")]) and not _MULTIRUN & set(args):
                 args.insert(0, "--multirun")  # e.g. experiment=compare sweeps both operator families
-    except ValueError as err:
-        from .config import ConfigError
+    except (UsageError, ConfigError, HydraException, OmegaConfBaseException) as err:
+        # ours name the key; Hydra's name the unknown group option / key or the parse error
+        print(f"puma_bench: error: {' '.join(str(err).split())}", file=sys.stderr)
+        raise SystemExit(2) from None
+    if not inspect_only:
+        from .tracking.rerun_tracker import disable_analytics
 
-        if isinstance(err, (UsageError, ConfigError)) or type(err).__name__ == "ConfigCompositionException":
-            print(f"puma_bench: error: {err}", file=sys.stderr)
-            raise SystemExit(2) from None
-        raise
-    except Exception as err:  # Hydra's own messages (unknown group option, unknown key, parse errors)
-        if type(err).__module__.startswith(("hydra", "omegaconf")):
-            print(f"puma_bench: error: {err}", file=sys.stderr)
-            raise SystemExit(2) from None
-        raise
+        disable_analytics()   # rerun 0.41 reads ~/.config/rerun/analytics.json; only once the call is valid
     if _MULTIRUN & set(args):  # argparse takes no flag between overrides: put it first
         args = ["--multirun"] + [a for a in args if a not in _MULTIRUN]
     sys.argv = [sys.argv[0]] + args

@@ -4,12 +4,6 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from .backends import BACKENDS, get_backend
-from .interfaces import RunSpec
-from .operators import resolve_config
-from .problem import EVALUATORS, batch_problem
-from .scenario import load_scenario
-
 
 class ConfigError(ValueError):
     """A config value out of range; the message names the key and what is allowed."""
@@ -23,7 +17,14 @@ def _int(cfg: Mapping, key: str, lo: int) -> int:
 
 
 def validate(cfg: Mapping[str, Any]) -> None:
-    """Raise ConfigError for the first bad value of a resolved run config (nothing is run or written)."""
+    """Raise ConfigError for the first bad value of a resolved run config. Nothing is run, written or
+    compiled: the scenario is loaded as data, the back end only checks its settings."""
+    from .backends import BACKENDS, get_backend     # here, not at import: `import puma_bench.config` stays cheap
+    from .interfaces import RunSpec
+    from .operators import resolve_config
+    from .problem import EVALUATORS, batch_problem
+    from .scenario import load_scenario
+
     _int(cfg, "seed", 0)
     _int(cfg, "pop_size", 2)
     _int(cfg, "n_gen", 1)
@@ -42,6 +43,10 @@ def validate(cfg: Mapping[str, Any]) -> None:
         spec = RunSpec(algorithm=cfg["algorithm"], operators=cfg["operators"], pop_size=cfg["pop_size"],
                        n_gen=cfg["n_gen"], seed=cfg["seed"], options=cfg["backend"])
         get_backend(backend).check(problem, spec)
+        if cfg["tracking"].get("enabled", False):
+            from .tracking.rerun_tracker import check_settings
+
+            check_settings(cfg["tracking"], n_obj=scenario.n_joints)
     except ConfigError:
         raise
     except ValueError as err:

@@ -120,7 +120,9 @@ def disable_analytics() -> bool:
 # --------------------------------------------------------------------------- settings
 
 
-def _settings(settings: Mapping | None) -> dict[str, Any]:
+def check_settings(settings: Mapping | None, n_obj: int | None = None) -> dict[str, Any]:
+    """The tracking settings completed and checked (ValueError naming the key); ``n_obj``: also check
+    that the scatter's objectives exist (the app's validation passes it before anything runs)."""
     raw = dict(settings or {})
     try:  # an OmegaConf DictConfig from Hydra
         from omegaconf import DictConfig, OmegaConf
@@ -145,6 +147,9 @@ def _settings(settings: Mapping | None) -> dict[str, Any]:
             f"tracking.scatter_objectives must be 3 distinct 1-based objective numbers, got {sel!r}"
         )
     out["scatter_objectives"] = [int(s) for s in sel]
+    if n_obj is not None and n_obj >= 3 and max(out["scatter_objectives"]) > n_obj:
+        raise ValueError(f"tracking.scatter_objectives must be 3 distinct objective numbers in 1..{n_obj}, "
+                         f"got {sel!r}")
     if not str(out["file"]) or Path(str(out["file"])).name != str(out["file"]):
         raise ValueError(f"tracking.file must be a file name (no folder), got {out['file']!r}")
     return out
@@ -240,7 +245,7 @@ class RerunTracker:
     """Writes a run's rerun recording (see the module doc). Implements ``tracking.base.Tracker``."""
 
     def __init__(self, settings: Mapping | None = None):
-        self.settings = _settings(settings)
+        self.settings = check_settings(settings)
         self.path: Path | None = None          # the final run.rrd
         self.tmp_path: Path | None = None      # written until close()
         self.recording_id: str | None = None
