@@ -7,5 +7,6 @@ __version__ = "0.1.0"
 
 from .problem import evaluate, reference_gains, simulate  # noqa: E402
 from .robots import puma560  # noqa: E402
+from .scenario import load_scenario  # noqa: E402
 
-__all__ = ["evaluate", "simulate", "reference_gains", "puma560", "__version__"]
+__all__ = ["evaluate", "simulate", "reference_gains", "load_scenario", "puma560", "__version__"]

@@ -20,7 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from .config import ConfigError
-from .paths import conf_dir
+from .paths import conf_dir, to_plain
 
 _RANGE = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<a>-?\d+)\.\.(?P<b>-?\d+)$")
 _RANGEISH = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<value>-?\d*\.\.-?\d*)$")
@@ -111,7 +111,7 @@ def check_overrides(overrides: list[str]) -> bool:
         hydra_cfg = plain.pop("hydra", None)
         if hydra_cfg is not None:
             sweeps_itself = bool((hydra_cfg.get("sweeper") or {}).get("params"))
-        validate(OmegaConf.to_container(OmegaConf.create(plain), resolve=True))
+        validate(to_plain(OmegaConf.create(plain)))
     return sweeps_itself
 
 
@@ -121,7 +121,7 @@ def _task(cfg: DictConfig) -> float | None:
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
-    plain = OmegaConf.to_container(cfg, resolve=True)
+    plain = to_plain(cfg)
     digest = results.config_digest(plain)
     done = results.read_summary(run_dir)
     if done is not None and done.get("config_digest") == digest:

@@ -48,6 +48,9 @@ def best_compromise(F: np.ndarray, tol: float = 1e-12) -> int:
     return int(nd[np.argmin(np.linalg.norm(Z, axis=1))])
 
 
+# Kept rather than moocore: moocore has no "is b weakly dominated by some row of A" for two sets
+# (is_nondominated / filter_dominated work within one set, so they would re-sort the union, archive
+# and Monte Carlo points, every generation); this loop exits at the first dominating row.
 @numba.njit(cache=True)
 def _weakly_dominated(A, B, out):
     for i in range(B.shape[0]):

@@ -64,7 +64,7 @@ from pymoo.core.crossover import Crossover
 from pymoo.core.mutation import Mutation
 from pymoo.core.variable import get
 
-from .paths import group_options, load_group
+from .paths import group_options, load_group, to_plain
 
 REPAIR_RULES = ("clip", "reflect", "random")
 CROSSOVER_TYPES = ("intermediate", "line", "sbx")
@@ -230,16 +230,9 @@ def _plain(cfg: Any) -> dict:
     """A plain dict from a config name, mapping or OmegaConf DictConfig."""
     if isinstance(cfg, str):
         return load_operators_config(cfg)
-    try:
-        from omegaconf import DictConfig, OmegaConf
-
-        if isinstance(cfg, DictConfig):
-            return OmegaConf.to_container(cfg, resolve=True)
-    except ImportError:  # pragma: no cover - omegaconf is a dependency (hydra-core)
-        pass
     if not isinstance(cfg, Mapping):
         raise TypeError(f"operators config must be a mapping or a config name, got {type(cfg).__name__}")
-    return {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in cfg.items()}
+    return {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in to_plain(cfg).items()}
 
 
 def load_operators_config(name: str) -> dict:

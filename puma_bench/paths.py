@@ -1,10 +1,12 @@
-"""Where the suite's Hydra configuration root lives, installed editable or as a wheel."""
+"""Where the suite's Hydra configuration root lives (installed editable or as a wheel), and config
+sections as plain dicts: :func:`to_plain` is the one OmegaConf -> dict conversion of the package."""
 
 from __future__ import annotations
 
 import importlib.resources
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -36,3 +38,14 @@ def load_group(group: str, name: str) -> dict:
         raise ValueError(f"unknown {group} {name!r}; allowed: {', '.join(options)}")
     with open(conf_dir() / group / f"{name}.yaml") as fh:
         return yaml.safe_load(fh)
+
+
+def to_plain(cfg: Any) -> dict:
+    """A config section as a plain dict: an OmegaConf ``DictConfig`` resolved, a mapping copied."""
+    if cfg is None:
+        return {}
+    from omegaconf import DictConfig, OmegaConf
+
+    if isinstance(cfg, DictConfig):
+        return OmegaConf.to_container(cfg, resolve=True)
+    return dict(cfg)

@@ -15,7 +15,7 @@ from typing import Mapping
 import numpy as np
 import pinocchio as pin
 
-from .paths import group_options, load_group
+from .paths import group_options, load_group, to_plain
 
 
 @dataclass(frozen=True)
@@ -43,14 +43,7 @@ def robot_data(robot: "str | Mapping" = "puma560") -> dict:
     """The robot's parameters: ``conf/robot/<name>.yaml`` as a dict, or a mapping passed through."""
     if isinstance(robot, str):
         return load_group("robot", robot)
-    try:
-        from omegaconf import DictConfig, OmegaConf
-
-        if isinstance(robot, DictConfig):
-            return OmegaConf.to_container(robot, resolve=True)
-    except ImportError:  # pragma: no cover
-        pass
-    return dict(robot)
+    return to_plain(robot)
 
 
 def robot_names() -> list[str]:

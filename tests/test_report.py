@@ -252,7 +252,7 @@ def test_report_comparisons_against_scipy_and_fewer_than_five_message(tmp_path):
     out = build_report([tmp_path / "sweep"], tmp_path / "reports" / "grid.md", simulate=False)
     text = out.read_text()
     assert "not tested: 3 vs 3 runs, fewer than 5 in a group" in text
-    assert "the real-valued operators (`realvalued`) beat SBX/PM" in text
+    assert "`realvalued` beats `sbx_pm`" in text
     assert "A12 = 1.00 (large)" in text
 
 

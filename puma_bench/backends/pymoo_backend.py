@@ -26,6 +26,10 @@ from ..operators import make_pymoo_operators
 from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation
 
 ALGORITHMS = ("nsga2", "nsga3", "moead", "smsemoa", "agemoea")
+# the settings each algorithm reads from conf/algorithm/<name>.yaml (their values live only there)
+SETTINGS = {"nsga2": ("eliminate_duplicates",), "nsga3": ("eliminate_duplicates", "ref_dirs"),
+            "moead": ("n_neighbors", "prob_neighbor_mating", "ref_dirs"), "smsemoa": ("eliminate_duplicates",),
+            "agemoea": ("eliminate_duplicates",)}
 
 
 class PymooProblem(Problem):
@@ -51,12 +55,12 @@ class PymooProblem(Problem):
 
 
 def _ref_dirs(cfg, n_obj: int, pop_size: int) -> np.ndarray:
-    method = cfg.get("method", "das-dennis")
+    method = cfg["method"]
     if method == "energy":
-        return get_reference_directions("energy", n_obj, pop_size, seed=int(cfg.get("seed", 1)))
+        return get_reference_directions("energy", n_obj, pop_size, seed=int(cfg["seed"]))
     if method != "das-dennis":
         raise ValueError(f"algorithm.ref_dirs.method must be one of das-dennis, energy; got {method!r}")
-    p = cfg.get("n_partitions")
+    p = cfg["n_partitions"]
     if p is None:  # the largest simplex lattice with at most pop_size directions
         p = 1
         while len(get_reference_directions("das-dennis", n_obj, n_partitions=p + 1)) <= pop_size:
@@ -91,6 +95,13 @@ class PymooBackend:
         name = spec.algorithm.get("name")
         if name not in ALGORITHMS:
             raise ValueError(f"algorithm={name!r} is not available in backend=pymoo; allowed: {', '.join(ALGORITHMS)}")
+        missing = [k for k in SETTINGS[name] if k not in spec.algorithm]
+        if missing:
+            raise ValueError(f"algorithm={name} needs the setting(s) {', '.join(f'algorithm.{k}' for k in missing)} "
+                             f"(see conf/algorithm/{name}.yaml)")
+        ref = spec.algorithm.get("ref_dirs")
+        if ref is not None and not all(k in ref for k in ("method", "n_partitions", "seed")):
+            raise ValueError(f"algorithm.ref_dirs needs method, n_partitions and seed, got {dict(ref)!r}")
         if spec.pop_size < 2:
             raise ValueError(f"pop_size must be >= 2, got {spec.pop_size}")
         if name in ("nsga3", "moead") and spec.pop_size < problem.n_obj:
@@ -106,16 +117,16 @@ class PymooBackend:
         crossover, mutation = make_pymoo_operators(spec.operators, problem.n_var)
         common = dict(sampling=FloatRandomSampling(), crossover=crossover, mutation=mutation)
         name = cfg["name"]
-        dup = bool(cfg.get("eliminate_duplicates", False))
+        if name == "moead":   # steady state: no duplicate elimination to set
+            ref = _ref_dirs(cfg["ref_dirs"], problem.n_obj, spec.pop_size)
+            return MOEAD(ref_dirs=ref, n_neighbors=min(int(cfg["n_neighbors"]), len(ref)),
+                         prob_neighbor_mating=float(cfg["prob_neighbor_mating"]), **common)
+        dup = bool(cfg["eliminate_duplicates"])
         if name == "nsga2":
             return NSGA2(pop_size=spec.pop_size, eliminate_duplicates=dup, **common)
         if name == "nsga3":
-            ref = _ref_dirs(cfg.get("ref_dirs", {}), problem.n_obj, spec.pop_size)
+            ref = _ref_dirs(cfg["ref_dirs"], problem.n_obj, spec.pop_size)
             return NSGA3(ref_dirs=ref, pop_size=spec.pop_size, eliminate_duplicates=dup, **common)
-        if name == "moead":
-            ref = _ref_dirs(cfg.get("ref_dirs", {"method": "energy"}), problem.n_obj, spec.pop_size)
-            return MOEAD(ref_dirs=ref, n_neighbors=min(int(cfg.get("n_neighbors", 20)), len(ref)),
-                         prob_neighbor_mating=float(cfg.get("prob_neighbor_mating", 0.9)), **common)
         if name == "smsemoa":
             return SMSEMOA(pop_size=spec.pop_size, eliminate_duplicates=dup, **common)
         return AGEMOEA(pop_size=spec.pop_size, eliminate_duplicates=dup, **common)

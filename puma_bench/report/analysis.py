@@ -45,7 +45,7 @@ class Options:
 
 
 @dataclass
-class RunResult:
+class RunIndicators:
     run: Run
     group: tuple
     Z_archive: np.ndarray             # normalised kept objectives
@@ -121,7 +121,7 @@ class Section:
     scenario: str
     robot: str
     n_obj: int
-    results: list[RunResult]
+    results: list[RunIndicators]
     norm: ind.Normalisation | None
     hv_method: str = "exact"
     mc_samples: int = 0
@@ -148,7 +148,7 @@ class Section:
     def group_label(self, key: tuple) -> str:
         return group_label(self.group_by, key)
 
-    def best_run(self) -> RunResult | None:
+    def best_run(self) -> RunIndicators | None:
         return max(self.results, key=lambda r: r.hv_archive) if self.results else None
 
 
@@ -166,7 +166,7 @@ def group_label(factors, key) -> str:
     return "/".join(parts)
 
 
-def igd_at(res: RunResult, R: np.ndarray, budget: int) -> float:
+def igd_at(res: RunIndicators, R: np.ndarray, budget: int) -> float:
     """IGD+ of the archive rows found within ``budget`` evaluations (cached)."""
     if budget >= res.run.n_evals:
         return res.igd_plus_archive
@@ -176,7 +176,7 @@ def igd_at(res: RunResult, R: np.ndarray, budget: int) -> float:
     return res._igd_cache[budget]
 
 
-def _indicator_at(res: RunResult, name: str, budget: int, R) -> float:
+def _indicator_at(res: RunIndicators, name: str, budget: int, R) -> float:
     if name == "hv_archive":
         return res.curve.at(budget)
     if name == "igd_plus_archive":
@@ -218,7 +218,7 @@ def build_section(key, runs: list[Run], opts: Options) -> Section:
     for r, (ZA, ZP), (nda, ndp) in zip(usable, Zs, nd_sizes):
         curve = engine.curve(ZA, r.found_at)
         hvp, hvp_se = engine.value(ZP)
-        sec.results.append(RunResult(
+        sec.results.append(RunIndicators(
             run=r, group=r.group_key(opts.group_by), Z_archive=ZA, Z_population=ZP, curve=curve,
             hv_population=hvp, hv_population_se=hvp_se,
             igd_plus_archive=ind.igd_plus(ZA, R) if len(ZA) else float("nan"),

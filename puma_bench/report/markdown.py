@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import datetime as _dt
-import platform
 import shlex
-import subprocess
 import time
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +14,8 @@ from . import analysis as an
 from . import figures as fg
 from . import statistics as st
 from . import suite
+from .. import schema
+from ..provenance import git_commit, package_versions
 from .loading import load_runs
 
 REPORT_PACKAGES = ("puma-bench", "numpy", "scipy", "pandas", "pyarrow", "pymoo", "moocore", "matplotlib", "numba", "pin")
@@ -94,32 +93,45 @@ def long_table(sections) -> tuple[pd.DataFrame, int]:
 
 # ----------------------------------------------------------------------------------------- sections
 
+def _headline_question(opts) -> str:
+    """The question the headline answers, from the compared factor and its baseline (command line)."""
+    factor = opts.compare[0] if opts.compare else None
+    base = opts.baseline.get(factor) if factor else None
+    if factor is None:
+        return "nothing compared"
+    return f"does each {factor} level beat `{base}`?" if base else f"how do the {factor} levels compare?"
+
+
 def _headline(sections, opts) -> list[str]:
+    """One line per section: the first compared factor's levels against its baseline, archive HV at the
+    largest budget (which levels these are comes from the data and ``--compare`` / ``--baseline``)."""
     lines = []
+    factor = opts.compare[0] if opts.compare else None
+    base = opts.baseline.get(factor) if factor else None
     for sec in sections:
-        comps = [c for c in sec.comparisons if c.factor == "operators" and c.indicator == "hv_archive"
-                 and c.level_b == "sbx_pm" and c.level_a.startswith("realvalued")]
+        comps = [c for c in sec.comparisons if c.factor == factor and c.indicator == "hv_archive"
+                 and (base is None or c.level_b == base)]
         if not comps:
-            present = sorted({str(r.run.get("operators")) for r in sec.results})
-            lines.append(f"- **{sec.name}**: no real-valued vs SBX/PM comparison possible "
-                         f"(operators present: {', '.join(present) or 'none'}).")
+            present = sorted({str(r.run.get(factor)) for r in sec.results}) if factor else []
+            lines.append(f"- **{sec.name}**: no {factor} comparison possible "
+                         f"({factor} present: {', '.join(present) or 'none'}).")
             continue
         tested = [c for c in comps if c.tested]
         wins = sum(c.mark == "▲" for c in tested)
         losses = sum(c.mark == "▼" for c in tested)
-        verb = {"▲": "beat", "▼": "are beaten by", "=": "do not differ significantly from"}
+        verb = {"▲": "beats", "▼": "is beaten by", "=": "does not differ significantly from"}
         # the cell with the largest budget speaks for the scenario; the rest are counted
         c = max(comps, key=lambda c: (c.tested, c.budget))
         where = f"{c.budget} evaluations ({_cell_text(c.cell)})"
         if c.tested:
-            s = (f"- **{sec.name}**: at {where}, the real-valued operators (`{c.level_a}`) {verb[c.mark]} SBX/PM: "
+            s = (f"- **{sec.name}**: at {where}, `{c.level_a}` {verb[c.mark]} `{c.level_b}`: "
                  f"median archive HV {f(c.median_a)} vs {f(c.median_b)}, Holm-adjusted p = {fp(c.p_holm)} "
                  f"(raw {fp(c.p)}), A12 = {c.a12:.2f} ({c.magnitude}).")
         else:
-            s = (f"- **{sec.name}**: at {where}, real-valued (`{c.level_a}`) vs SBX/PM cannot be tested "
+            s = (f"- **{sec.name}**: at {where}, `{c.level_a}` vs `{c.level_b}` cannot be tested "
                  f"({c.reason}); median archive HV {f(c.median_a)} vs {f(c.median_b)}.")
         if len(comps) > 1:
-            s += (f" Over all {len(comps)} real-valued vs SBX/PM comparisons of archive HV in this scenario: "
+            s += (f" Over all {len(comps)} {factor} comparisons of archive HV in this scenario: "
                   f"{wins} ▲, {losses} ▼, {len(tested) - wins - losses} =, {len(comps) - len(tested)} not tested.")
         lines.append(s)
     if not lines:
@@ -399,7 +411,7 @@ def _best_run_md(sec, files_dir: Path, rel: str, opts) -> list[str]:
     rows = [["best compromise, gains"] + [f(v, 4) for v in x]]
     if has_ref:
         rows.append(["paper Table 1, gains"] + [f(v, 4) for v in x_ref])
-    L.append(table(["", *[f"kp{j}" for j in range(1, n + 1)], *[f"kd{j}" for j in range(1, n + 1)]], rows))
+    L.append(table(["", *schema.variable_names(n)], rows))
     rows = [["best compromise (archive)"] + [f(v, 4) for v in r.archive_F[i]],
             ["best compromise (re-simulated, pinocchio)"] + [f(v, 4) for v in sim.iae[0]]]
     if has_ref:
@@ -533,23 +545,13 @@ def _suite_md(cells, sections, files_dir: Path, rel: str, opts) -> list[str]:
 
 # -------------------------------------------------------------------------------------- footer
 
-def _git_commit(where: Path) -> str:
-    try:
-        head = subprocess.run(["git", "-C", str(where), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(where), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-        return (head + (" (with uncommitted changes)" if dirty else "")) if head else "unknown (not a git checkout)"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown (git not available)"
-
-
 def _footer(sections, runs, command: str, opts) -> list[str]:
     L = ["## Reproducibility\n"]
     L.append(f"Report command: `{command}`\n")
-    L.append(f"Report made by puma_bench git commit `{_git_commit(Path(__file__).resolve().parent)}`, "
-             f"Python {platform.python_version()}, " +
-             ", ".join(f"{p} {_version(p)}" for p in REPORT_PACKAGES) + ".\n")
+    versions = package_versions(REPORT_PACKAGES)
+    commit = git_commit(mark_dirty=True) or "unknown (not a git checkout, or no git)"
+    L.append(f"Report made by puma_bench git commit `{commit}`, Python {versions.pop('python')}, " +
+             ", ".join(f"{p} {versions.get(p, 'not installed')}" for p in REPORT_PACKAGES) + ".\n")
     commits = sorted({str(r.summary.get("git_commit", "unknown")) for r in runs})
     L.append(f"Runs made by git commit(s): {', '.join(f'`{c}`' for c in commits) or 'none'}.\n")
     vers: dict = {}
@@ -566,13 +568,6 @@ def _footer(sections, runs, command: str, opts) -> list[str]:
         L.append(f"Commands that produced the runs ({len(cmds)} distinct):\n")
         L.append("```\n" + "\n".join(cmds[:200]) + ("\n... and %d more" % (len(cmds) - 200) if len(cmds) > 200 else "") + "\n```\n")
     return L
-
-
-def _version(pkg: str) -> str:
-    try:
-        return metadata.version(pkg)
-    except metadata.PackageNotFoundError:
-        return "not installed"
 
 
 # ------------------------------------------------------------------------------------ build_report
@@ -634,7 +629,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
 
     H = [f"# {title or 'Hypervolume report'}: {', '.join(str(p) for p in paths)}\n",
          f"Generated {_dt.datetime.now().isoformat(timespec='seconds')} by `puma_bench.report`.\n",
-         "## Headline: do the real-valued operators beat SBX/PM?\n"]
+         f"## Headline: {_headline_question(opts)}\n"]
     H += _headline(sections, opts)
     top = suite.headline_cell(cells)
     if top is not None:

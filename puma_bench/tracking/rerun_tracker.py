@@ -46,22 +46,14 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..paths import load_group, to_plain
 from .base import GenerationStats, RunMeta
 
 APPLICATION_ID = "puma_bench"
 _ID_NAMESPACE = uuid.UUID("5f0c2a55-6d1e-4c8e-9a5b-2b1e6f3d9c01")  # fixed: recording ids are reproducible
 
-DEFAULTS: dict[str, Any] = {
-    "enabled": True,
-    "file": "run.rrd",
-    "population_every": 1,        # log the population scatter every k generations (and the last one)
-    "scatter_objectives": [1, 2, 3],  # 1-based objective indices on the x, y, z axes of the scatter
-    "flush_every": 10,            # generations buffered before one send_columns
-    "robot_3d": True,             # the 3D robot view of the best compromise's simulation
-    "frame_axis_length": 0.08,    # m, length of the drawn frame axes
-    "end_effector": "flange",     # frame traced as the end effector (falls back to the last frame)
-    "deterministic_id": True,     # recording id = uuid5(run dir, seed); False: uuid4
-}
+#: the settings and their defaults: conf/tracking/rerun.yaml (documented there; not repeated in code)
+DEFAULTS: dict[str, Any] = {k: v for k, v in load_group("tracking", "rerun").items() if k != "name"}
 _IGNORED = {"name", "_target_"}   # keys the app's config may carry
 
 
@@ -123,14 +115,7 @@ def disable_analytics() -> bool:
 def check_settings(settings: Mapping | None, n_obj: int | None = None) -> dict[str, Any]:
     """The tracking settings completed and checked (ValueError naming the key); ``n_obj``: also check
     that the scatter's objectives exist (the app's validation passes it before anything runs)."""
-    raw = dict(settings or {})
-    try:  # an OmegaConf DictConfig from Hydra
-        from omegaconf import DictConfig, OmegaConf
-
-        if isinstance(settings, DictConfig):
-            raw = OmegaConf.to_container(settings, resolve=True)
-    except ImportError:  # pragma: no cover
-        pass
+    raw = to_plain(settings)
     unknown = set(raw) - set(DEFAULTS) - _IGNORED
     if unknown:
         raise ValueError(
