@@ -82,16 +82,26 @@ def _configs_to_check(overrides: list[str]):
         if not sweeps:
             return
         groups = {k: v for k, v in sweeps.items() if _is_group(k)}
-        plain = {k: v for k, v in sweeps.items() if k not in groups}
-        for gcombo in itertools.product(*groups.values()):
+        # Hydra's own keys are not ours to check; a seed never makes a config invalid beyond its own
+        # range, so each seed is checked once (with the first combination), not with every combination
+        plain = {k: v for k, v in sweeps.items() if k not in groups and not k.startswith("hydra.") and k != "seed"}
+        seeds = sweeps.get("seed", [])
+
+        def with_values(composed, keys, values):
+            job = composed.copy()
+            for key, value in zip(keys, values):
+                OmegaConf.update(job, key.lstrip("+"), parser.parse_override(f"{key}={value}").value(),
+                                 merge=True, force_add=key.startswith("+"))
+            return job
+
+        for i, gcombo in enumerate(itertools.product(*groups.values())):
             composed = compose("config", overrides=fixed + [f"{k}={v}" for k, v in zip(groups, gcombo)]
-                               + [f"{k}={v[0]}" for k, v in plain.items()])
+                               + [f"{k}={v[0]}" for k, v in plain.items()] + [f"seed={s}" for s in seeds[:1]])
             for combo in itertools.product(*plain.values()):
-                job = composed.copy()
-                for key, value in zip(plain, combo):
-                    OmegaConf.update(job, key.lstrip("+"), parser.parse_override(f"{key}={value}").value(),
-                                     merge=True, force_add=key.startswith("+"))
-                yield job
+                yield with_values(composed, plain, combo)
+            if i == 0:
+                for seed in seeds[1:]:
+                    yield with_values(composed, ["seed"], [seed])
 
 
 def _is_group(key: str) -> bool:

@@ -132,12 +132,12 @@ def test_degenerate_objective_is_reported_and_left_out(tmp_path):
     runs, _ = load_runs([tmp_path])
     sec = _section(runs)
     assert sec.norm.kept.tolist() == [True, True, False]
-    assert sec.norm.degenerate == ["IAE_3"]
+    assert sec.norm.degenerate == ["iae3"]
     np.testing.assert_allclose(sec.norm.nadir[:2], [4, 4])
     assert _by_name(sec)["a"].hv_archive == pytest.approx(HV_A, abs=1e-12)
     out = build_report([tmp_path], tmp_path / "rep" / "r.md", simulate=False)
     text = out.read_text()
-    assert "degenerate: left out" in text and "Degenerate objectives: IAE_3" in text
+    assert "degenerate: left out" in text and "Degenerate objectives: iae3" in text
 
 
 def test_non_finite_rows_are_filtered_and_counted(tmp_path):

@@ -122,7 +122,7 @@ def test_seven_objective_problem_uses_n_obj_from_the_data(three):
     assert all(r.run.n_obj == 7 for r in panda.results)
     text = out.read_text()
     assert "1.1^7 = 1.94872" in text and "1.1^6 = 1.77156" in text
-    assert "| IAE_7 |" in text
+    assert "| iae7 |" in text
     df = pd.read_csv(out.with_suffix(".csv"))
     assert {"problem", "n_obj"} <= set(df.columns)
     assert dict(df.groupby("problem").n_obj.first()) == {"realistic / panda": 7, "realistic / puma560": 6,

@@ -32,7 +32,9 @@ import numpy as np
 from numba import njit, prange
 from pymoo.indicators.igd_plus import IGDPlus
 
-from ..metrics import hypervolume, nondominated_mask
+from .. import schema
+from ..metrics import hypervolume
+from ..pareto import nondominated_mask
 
 REFERENCE = 1.1
 
@@ -98,7 +100,7 @@ def pooled_normalisation(sets, objective_names=None, atol: float = 1e-9, rtol: f
     P = np.vstack(sets)
     P = P[np.isfinite(P).all(1)]
     n = P.shape[1]
-    names = list(objective_names) if objective_names is not None else [f"IAE_{j}" for j in range(1, n + 1)]
+    names = list(objective_names) if objective_names is not None else schema.objective_names(n)
     kept = np.ones(n, bool)
     for _ in range(n + 1):
         front = nondominated_unique(P[:, kept]) if kept.any() else P[:1, kept]
