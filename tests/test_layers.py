@@ -15,7 +15,7 @@ PKG = Path(__file__).resolve().parents[1] / "puma_bench"
 # "." is a sub-package (every module below it). Same list as README, *Layout*.
 LAYERS = [
     ("base", ["paths", "provenance", "schema", "pareto"]),
-    ("model", ["robots", "trajectory", "scenario"]),
+    ("model", ["robots", "trajectory", "stability", "scenario"]),
     ("dynamics", ["simulation", "kernel"]),
     ("problem", ["interfaces", "problem", "puma_bench"]),
     ("backends", ["operators", "backends."]),
@@ -25,9 +25,8 @@ LAYERS = [
     ("app", ["config", "callbacks", "__main__", "bench"]),
 ]
 
-# Edges that exist on this branch only until the lead's scenario change is merged (scenario.py's
-# derived_reference calls problem.simulate; the auto reference point moves to the problem layer).
-PENDING = {("puma_bench.scenario", "puma_bench.problem")}
+# Known exceptions to the rule (none; an entry here needs a comment saying why).
+PENDING: set[tuple[str, str]] = set()
 
 
 def module_name(path: Path) -> str:

@@ -10,12 +10,8 @@ import sys
 
 import pytest
 
-# On this branch scenario.load_scenario still derives `hv_reference: auto` by simulation (the lead's
-# change moves it to problem.hv_reference); until then the default scenario is checked with an
-# explicit reference point, and the `auto` variants are expected to fail (strict: remove the mark then).
+# `hv_reference: auto` (every shipped scenario) and an explicit reference point both load as data
 EXPLICIT_REF = "scenario.hv_reference=[40,50,70,0.02,50,0.001]"
-AUTO_PENDING = pytest.mark.xfail(strict=True, reason="load_scenario simulates for hv_reference: auto until the "
-                                                     "scenario change is merged")
 
 
 def fresh(code: str, tmp_path, **env) -> subprocess.CompletedProcess:
@@ -34,7 +30,7 @@ def test_importing_the_app_writes_nothing_and_keeps_the_umask(tmp_path):
     assert not (tmp_path / "xdg").exists()          # rerun's analytics.json is written by main(), not import
 
 
-@pytest.mark.parametrize("scenario", [pytest.param("realistic", marks=AUTO_PENDING), "explicit"])
+@pytest.mark.parametrize("scenario", ["realistic", "explicit"])
 def test_loading_a_scenario_imports_neither_numba_nor_the_kernel(tmp_path, scenario):
     load = ('load_scenario("realistic")' if scenario == "realistic" else
             'load_scenario({**load_group("scenario", "realistic"), "hv_reference": [1.0] * 6})')
@@ -51,7 +47,7 @@ def app(tmp_path, *args) -> subprocess.CompletedProcess:
         env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"), "XDG_CONFIG_HOME": str(tmp_path / "xdg")})
 
 
-@pytest.mark.parametrize("extra", [pytest.param([], marks=AUTO_PENDING), [EXPLICIT_REF]])
+@pytest.mark.parametrize("extra", [[], [EXPLICIT_REF]])
 def test_a_bad_value_is_refused_before_anything_is_built_or_written(tmp_path, extra):
     (tmp_path / "numba").mkdir()
     proc = app(tmp_path, "tracking.scatter_objectives=[1,2,99]", *extra)
@@ -63,7 +59,7 @@ def test_a_bad_value_is_refused_before_anything_is_built_or_written(tmp_path, ex
     assert not any((tmp_path / "numba").iterdir())      # nothing compiled, numba not even imported
 
 
-@pytest.mark.parametrize("extra", [pytest.param([], marks=AUTO_PENDING), [EXPLICIT_REF]])
+@pytest.mark.parametrize("extra", [[], [EXPLICIT_REF]])
 def test_a_first_run_says_it_compiles_before_it_does(tmp_path, extra):
     (tmp_path / "numba").mkdir()
     proc = app(tmp_path, "experiment=smoke", "tracking=none", "n_gen=1", *extra)
