@@ -172,11 +172,54 @@ def test_generation_timeline(recording):
            RrdReader(path).stream().filter(content="/population/objectives", is_static=False).to_chunks()]
     sizes = [len(p) for c in pts for p in c["Points3D:positions"]]
     assert sizes == [POP - 1] * n_reports  # the diverged individual is left out of the scatter
-    # each axis is divided by its median over the first logged population
+    # each generation's points are divided by that generation's largest value per axis
     first = np.asarray(pts[0]["Points3D:positions"][0])
-    np.testing.assert_allclose(np.median(first, axis=0), 1.0)
-    labels = static_values(path, "/population/axes")["Arrows3D:labels"][0]
-    assert [lab.split(" /")[0] for lab in labels] == ["iae1", "iae2", "iae3"]
+    np.testing.assert_allclose(first.max(axis=0), 1.0)
+    axes = [c.to_record_batch().to_pydict() for c in
+            RrdReader(path).stream().filter(content="/population/axes", is_static=False).to_chunks()]
+    labels = [lab for c in axes for lab in c["Arrows3D:labels"]]
+    assert len(labels) == n_reports and [lab.split(" /")[0] for lab in labels[0]] == ["iae1", "iae2", "iae3"]
+    for j in range(1, N_OBJ + 1):  # min / median relative to generation 0: 1 at the start
+        for stat in ("min", "median"):
+            rel = [c.to_record_batch().to_pydict() for c in RrdReader(path).stream().filter(
+                content=f"/objectives_relative/{stat}/iae{j}", is_static=False).to_chunks()]
+            assert [v for c in rel for v in c["Scalars:scalars"]][0] == [pytest.approx(1.0)]
+
+
+def test_scatter_keeps_every_final_point_in_view(tmp_path, scenario, best):
+    """A population that moves 10x further out than generation 0 (as real runs do): read back from
+    the .rrd, every point of the final generation lies in the unit cube the scatter view's camera
+    frames, and position x the logged axis scale gives the objective values back."""
+    gains, sim = best
+    rng = np.random.default_rng(3)
+    tracker = rt.RerunTracker({})
+    tracker.start(make_meta(tmp_path, n_gen=N_GEN))
+    finals = None
+    for g in range(N_GEN + 1):
+        F = rng.uniform(0.1, 1.0, (POP, N_OBJ)) * (1 + 2.5 * g)  # generation 4: 11x generation 0
+        div = np.zeros(POP, bool)
+        X = rng.uniform(0, 100, (POP, 12))
+        gen = Generation(g, POP * (g + 1), X, F, div, X, F, div, 0.1, 0.1)
+        tracker.log_generation(gen, GenerationStats(g, POP * (g + 1), 0.5, 0.6, 3, 0, F.min(0), np.median(F, 0),
+                                                    0.1, np.zeros(POP, int), 0))
+        finals = F
+    tracker.finish(RunResult(X, finals, div, ~div, POP * (N_GEN + 1), 1.0, 0.8), gains, sim, scenario)
+    tracker.close()
+    path = tmp_path / "run.rrd"
+    chunks = [c.to_record_batch().to_pydict() for c in
+              RrdReader(path).stream().filter(content="/population/objectives", is_static=False).to_chunks()]
+    by_gen = {g: np.asarray(p) for c in chunks for g, p in zip(c["generation"], c["Points3D:positions"])}
+    last = by_gen[N_GEN]
+    assert last.shape == (POP, 3)
+    assert np.all(last >= 0) and np.all(last <= 1.0 + 1e-6)       # inside the view: the unit cube
+    axes = [c.to_record_batch().to_pydict() for c in
+            RrdReader(path).stream().filter(content="/population/axes", is_static=False).to_chunks()]
+    labels = {g: lab for c in axes for g, lab in zip(c["generation"], c["Arrows3D:labels"])}
+    scale = np.array([float(lab.split(" / ")[1]) for lab in labels[N_GEN]])
+    np.testing.assert_allclose(last * scale, finals[:, :3], rtol=2e-3)  # labels carry 3 significant digits
+    box = static_values(path, "/population/bounds")
+    np.testing.assert_allclose(box["Boxes3D:centers"][0][0], [0.5] * 3)
+    np.testing.assert_allclose(box["Boxes3D:half_sizes"][0][0], [0.5] * 3)
 
 
 def test_sim_time_timeline(recording, scenario, best):

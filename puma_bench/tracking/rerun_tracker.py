@@ -15,9 +15,11 @@ What the recording holds (entity paths; timelines ``generation`` and ``evaluatio
 ``progress/{evaluations,diverged}``       evaluations so far, diverged evaluations in the generation
 ``progress/{archive_size,wall_time}``     archive size, s since start
 ``objectives/<name>``                     [min, median] of objective ``name`` over the population
+``objectives_relative/{min,median}/<n>``  the same divided by its value in the first logged generation
 ``population/objectives``                 Points3D of three objectives (``scatter_objectives``), colour by
-                                          rank, each divided by its median in the first logged population
-``population/axes``                       unit axes labelled with objective / scale (static)
+                                          rank, each divided by its largest value in that generation
+``population/axes``                       unit axes labelled "objective / scale" per generation
+``population/bounds``                     the unit cube every scatter point lies in (static)
 ``best/gains/{kp,kd}``                    BarChart of the best compromise's gains (x = 1..n, n+1..2n)
 ``best/objectives``                       BarChart of the best compromise's objectives
 ``sim/angle/joint<j>``                    [desired, actual] joint angle, rad (paper Figs 21-32)
@@ -29,6 +31,7 @@ What the recording holds (entity paths; timelines ``generation`` and ``evaluatio
 ``robot/links``, ``robot/joints``         the chain as line strips through the joint origins, joint points
 ``robot/frames/<frame>``                  Transform3D (+ axes) of every body / operational frame
 ``robot/end_effector/{desired,actual}``   end-effector paths (static strips) and current point
+``robot/final_pose``                      the chain at the last sample (static: shown on every timeline)
 ========================================  ===============================================================
 
 Scalars are buffered and sent with ``send_columns`` every ``flush_every`` generations and at finish;
@@ -183,6 +186,16 @@ def rank_colors(rank: np.ndarray) -> np.ndarray:
     return colors.astype(np.uint8)
 
 
+def scatter_scale(pos: np.ndarray) -> np.ndarray:
+    """(N, 3) objective values -> (3,) the divisor per axis that puts every point in [0, 1]: the
+    largest finite positive value on that axis (1 where there is none)."""
+    pos = np.asarray(pos, dtype=float)
+    if not len(pos):
+        return np.ones(3)
+    top = np.max(np.where(np.isfinite(pos), pos, -np.inf), axis=0)
+    return np.where(np.isfinite(top) & (top > 0), top, 1.0)
+
+
 # --------------------------------------------------------------------------- kinematics
 
 
@@ -251,7 +264,8 @@ class RerunTracker:
         self._finished = False
         self._closed = False
         self._last_gen: int | None = None
-        self._scale: np.ndarray | None = None   # scatter axis scales (see _flush_generations)
+        self._scale: np.ndarray | None = None   # the first logged scatter scale (see _flush_generations)
+        self._f0: tuple | None = None            # generation 0's (min, median) per objective
 
     # -- start ----------------------------------------------------------------------------
     def start(self, meta: RunMeta) -> None:
@@ -314,6 +328,10 @@ class RerunTracker:
         for j, name in enumerate(meta.objective_names):
             st.log(f"objectives/{name}", rr.SeriesLines(names=[f"{name} min", f"{name} median"],
                                                         colors=[joint_color(j), _DESIRED]), static=True)
+        for j, name in enumerate(meta.objective_names):
+            for stat in ("min", "median"):
+                st.log(f"objectives_relative/{stat}/{name}", rr.SeriesLines(names=name, colors=joint_color(j)),
+                       static=True)
         n = self._n_joints
         for j in range(n):
             base = f"joint{j + 1}"
@@ -375,9 +393,15 @@ class RerunTracker:
                     scalars=np.array([r[col] for r in rows], dtype=float)))
             fmin = np.stack([r[7] for r in rows])
             fmed = np.stack([r[8] for r in rows])
+            if self._f0 is None:
+                self._f0 = tuple(np.where(np.isfinite(v) & (v > 0), v, 1.0) for v in (fmin[0], fmed[0]))
             for j, name in enumerate(self._meta.objective_names):
                 st.send_columns(f"objectives/{name}", indexes=idx,
                                 columns=rr.Scalars.columns(scalars=np.c_[fmin[:, j], fmed[:, j]]))
+                # relative to the first logged generation: all objectives start at 1 and share one axis
+                for stat, vals, ref in (("min", fmin, self._f0[0]), ("median", fmed, self._f0[1])):
+                    st.send_columns(f"objectives_relative/{stat}/{name}", indexes=idx,
+                                    columns=rr.Scalars.columns(scalars=vals[:, j] / ref[j]))
             n = self._n_joints
             gains, objs = np.stack([r[9] for r in rows]), np.stack([r[10] for r in rows])
             for path, values, x, color in (
@@ -395,15 +419,10 @@ class RerunTracker:
                     st.reset_time()
         if self._pop:
             pop, self._pop = self._pop, []
-            if self._scale is None:  # one fixed scale per axis: the first logged population's median
-                first = pop[0][2]
-                med = np.median(first, axis=0) if len(first) else np.ones(3)
-                self._scale = np.where(np.isfinite(med) & (med > 0), med, 1.0)
-                names = [self._meta.objective_names[j] for j in self._scatter] + ["-"] * 3
-                st.log("population/axes", rr.Arrows3D(
-                    vectors=np.eye(3), labels=[f"{nm} / {sc:.3g}" for nm, sc in zip(names, self._scale)],
-                    show_labels=True, colors=[[214, 39, 40], [44, 160, 44], [40, 110, 220]], radii=-1.5),
-                    static=True)
+            # each generation's points divided by that generation's largest value per axis: the
+            # population stays inside the unit cube the camera looks at however far it moves (a fixed
+            # scale from the first generation lost 90 % of the points); the axis labels say the scale
+            scales = [scatter_scale(p[2]) for p in pop]
             idx = [rr.TimeColumn("generation", sequence=[p[0] for p in pop]),
                    rr.TimeColumn("evaluations", sequence=[p[1] for p in pop])]
             lengths = [len(p[2]) for p in pop]
@@ -411,11 +430,26 @@ class RerunTracker:
             st.send_columns(
                 "population/objectives", indexes=idx,
                 columns=rr.Points3D.columns(
-                    positions=np.concatenate([p[2] for p in pop]).reshape(-1, 3) / self._scale,
+                    positions=np.concatenate([p[2] / sc for p, sc in zip(pop, scales)]).reshape(-1, 3),
                     colors=rank_colors(ranks),
                     radii=np.where(ranks == 0, -4.0, -2.5).astype(np.float32),  # negative: UI points
                 ).partition(lengths),
             )
+            names = [self._meta.objective_names[j] for j in self._scatter] + ["-"] * 3
+            st.send_columns(
+                "population/axes", indexes=idx,
+                columns=rr.Arrows3D.columns(
+                    vectors=np.tile(np.eye(3), (len(pop), 1)),
+                    labels=[f"{nm} / {v:.3g}" for sc in scales for nm, v in zip(names, sc)],
+                ).partition(np.full(len(pop), 3)),
+            )
+            if self._scale is None:  # styling once: colours, label visibility, width
+                self._scale = scales[0]
+                st.log("population/axes", rr.Arrows3D.from_fields(
+                    show_labels=True, colors=[[214, 39, 40], [44, 160, 44], [40, 110, 220]], radii=-1.5),
+                    static=True)
+                st.log("population/bounds", rr.Boxes3D(centers=[[0.5, 0.5, 0.5]], half_sizes=[[0.5, 0.5, 0.5]],
+                                                       colors=[[170, 170, 170]], radii=-0.75), static=True)
 
     # -- finish ------------------------------------------------------------------------------
     def finish(self, result, best_gains, sim, scenario) -> None:
@@ -486,6 +520,9 @@ class RerunTracker:
             st.log(path, rr.TransformAxes3D(axis_length=axis), static=True)
             st.send_columns(path, indexes=idx, columns=rr.Transform3D.columns(
                 translation=T[:, :3, 3], quaternion=_quaternions_xyzw(T[:, :3, :3])))
+        # the final pose, static: the 3D view shows the robot on any timeline (the animation plays on sim_time)
+        st.log("robot/final_pose", rr.LineStrips3D(list(actual["links"][-1]), colors=[[170, 170, 185]], radii=0.008),
+               static=True)
         st.log("robot/end_effector/desired_path",
                rr.LineStrips3D([desired["ee"]], colors=[_DESIRED], radii=0.004), static=True)
         st.log("robot/end_effector/actual_path",
@@ -576,18 +613,22 @@ def make_blueprint(objective_names: list[str], n_joints: int, scatter_names: lis
             ),
             rrb.Spatial3DView(name=f"Population: {', '.join(scatter_names)} (orange = first front)",
                               origin="/population",
-                              eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=[2.4, 1.9, 1.5],
-                                                             look_target=[0.45, 0.45, 0.4], eye_up=[0, 0, 1])),
+                              eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=[2.3, 1.8, 1.5],
+                                                             look_target=[0.5, 0.5, 0.45], eye_up=[0, 0, 1])),
             rrb.Vertical(
-                rrb.BarChartView(name=f"Best compromise: kp 1-{n}, kd {n + 1}-{2 * n}", origin="/best/gains"),
-                rrb.BarChartView(name="Best compromise: objectives", origin="/best/objectives"),
+                # bar charts carry no series names: no legend (it would list entity paths), the title says it
+                rrb.BarChartView(name=f"Best compromise: kp 1-{n} (blue), kd {n + 1}-{2 * n} (green)",
+                                 origin="/best/gains", plot_legend=rrb.PlotLegend(visible=False)),
+                rrb.BarChartView(name=f"Best compromise: {', '.join(objective_names)}", origin="/best/objectives",
+                                 plot_legend=rrb.PlotLegend(visible=False)),
             ),
             column_shares=[1, 1.3, 1],
         ),
-        rrb.Grid(
-            *[rrb.TimeSeriesView(name=f"{name}: min, median", origin=f"/objectives/{name}")
-              for name in objective_names],
-            grid_columns=min(n_obj, 6),
+        rrb.Horizontal(
+            *[rrb.TimeSeriesView(name=f"{stat} of each objective / its generation-0 value",
+                                 origin=f"/objectives_relative/{stat}",
+                                 plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop))
+              for stat in ("min", "median")],
         ),
         row_shares=[2, 1],
         name="Progress",
@@ -602,7 +643,8 @@ def make_blueprint(objective_names: list[str], n_joints: int, scatter_names: lis
         rrb.Vertical(
             rrb.TimeSeriesView(name="|q_des - q|, rad", origin="/sim/abs_error"),
             rrb.Horizontal(
-                rrb.BarChartView(name="IAE per joint, rad", origin="/sim/iae"),
+                rrb.BarChartView(name="IAE per joint 1.., rad", origin="/sim/iae",
+                                 plot_legend=rrb.PlotLegend(visible=False)),
                 rrb.TimeSeriesView(name="Cumulative IAE, rad", origin="/sim/iae_cumulative"),
             ),
             name="Error / IAE",
