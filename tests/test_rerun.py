@@ -20,6 +20,7 @@ from puma_bench.scenario import load_scenario
 from puma_bench.simulation import closed_loop
 from puma_bench.tracking import rerun_tracker as rt
 from puma_bench.tracking.base import GenerationStats, RunMeta
+from puma_bench.tracking import merge as merge_module
 from puma_bench.tracking.merge import merge_sweep, recording_ids
 
 RrdReader = pytest.importorskip("rerun.chunk").RrdReader
@@ -289,15 +290,30 @@ def test_two_runs_in_one_process_do_not_mix(tmp_path, scenario, best):
 def test_merge_sweep(tmp_path, scenario, best):
     sweep = tmp_path / "sweep"
     ids = [write_run(sweep / f"{i}_seed={s}", scenario, best, seed=s).recording_id for i, s in enumerate((1, 2))]
+    for i, (s, hv) in enumerate(((1, 0.61), (2, 0.64))):   # the summaries name the runs and pick the best
+        (sweep / f"{i}_seed={s}" / "summary.json").write_text(json.dumps(
+            {"experiment": "unit", "algorithm": "nsga2", "operators": "sbx_pm", "seed": s, "final_archive_hv": hv}))
     out = merge_sweep(sweep)
     assert out == sweep / "sweep.rrd"
-    assert sorted(recording_ids(out)) == sorted(ids)
+    merged = recording_ids(out)
+    assert len(merged) == 3 and set(ids) < set(merged)   # the runs + the comparison recording
+    # the comparison: both runs' HV curves side by side under their full names, the best run's robot
+    comp = merge_module.write_comparison(sorted(sweep.rglob("run.rrd")), tmp_path / "comparison.rrd", sweep)
+    for i, s in enumerate((1, 2)):
+        name = static_values(comp, f"/compare/archive_hv/run{i}")["SeriesLines:names"][0]
+        assert name == [f"unit / nsga2 + sbx_pm / seed {s}"]
+        got = [v[0] for c in RrdReader(comp).stream().filter(content=f"/compare/archive_hv/run{i}", is_static=False)
+               for v in c.to_record_batch().to_pydict()["Scalars:scalars"]]
+        np.testing.assert_allclose(got, 0.6 + 0.01 * np.arange(N_GEN + 1))
+    rows, _ = temporal_rows(comp)
+    assert rows["/best_run/robot/links"] == rows["/best_run/sim/angle/joint1"] == scenario.n_samples + 1
+    assert "/best_run/robot/final_pose" in {c.entity_path for c in RrdReader(comp).stream().filter(is_static=True)}
     assert {b.application_id for b in RrdReader(out).blueprints()} == {"puma_bench"}
     # running it again does not swallow its own output; the CLI entry point works too
     proc = subprocess.run([sys.executable, "-m", "puma_bench.tracking.merge", str(sweep), "-o", str(tmp_path / "m.rrd")],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    assert sorted(recording_ids(tmp_path / "m.rrd")) == sorted(ids)
+    assert set(recording_ids(tmp_path / "m.rrd")) == set(merged)
     assert not list(sweep.glob(".*tmp")) and not list(tmp_path.glob(".*tmp"))
     with pytest.raises(FileNotFoundError):
         merge_sweep(tmp_path / "empty_nonexistent")

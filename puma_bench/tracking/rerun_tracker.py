@@ -666,7 +666,9 @@ def make_blueprint(objective_names: list[str], n_joints: int, scatter_names: lis
     return rrb.Blueprint(
         rrb.Tabs(progress, simulation, config, active_tab=active_tab),
         rrb.TimePanel(timeline="generation" if active_tab == 0 else "sim_time", state="collapsed"),
-        collapse_panels=True,
+        # the left panel lists the recordings: in a merged sweep it is how one goes from run to run
+        rrb.BlueprintPanel(state="expanded"),
+        rrb.SelectionPanel(state="collapsed"),
     )
 
 
