@@ -66,15 +66,17 @@ def hv_vs_evals(sec, path: Path) -> Path:
 def box_hv(sec, path: Path) -> Path:
     keys = list(sec.groups)
     labels = [sec.group_label(k) for k in keys]
-    fig = Figure(figsize=(max(9.0, 1.4 * len(keys) + 4), 5.0))
+    fig = Figure(figsize=(max(9.0, 1.4 * len(keys) + 4), 5.0), layout="constrained")
     for i, (attr, title) in enumerate((("hv_archive", "archive HV (final)"), ("hv_population", "final population HV"))):
         ax = fig.add_subplot(1, 2, i + 1)
         data = [[getattr(m, attr) for m in sec.groups[k]] for k in keys]
-        ax.boxplot(data, showmeans=True)
+        # every run is drawn as a dot below, so the box draws no fliers of its own (else outliers twice)
+        ax.boxplot(data, showmeans=True, showfliers=False)
         ax.set_xticks(range(1, len(keys) + 1), labels, rotation=35, ha="right", fontsize=7)
         for j, d in enumerate(data):
             ax.scatter(np.full(len(d), j + 1) + np.linspace(-0.12, 0.12, len(d)), d, s=8, color="k", alpha=0.5, zorder=3)
         ax.set_title(title, fontsize=10)
+        ax.set_ylabel(f"{title.split(' (')[0]}, normalised (ref {sec.norm.reference})", fontsize=8)
         ax.grid(alpha=0.3, axis="y")
     fig.suptitle(f"{sec.name}: final HV per group (normalised objectives, ref {sec.norm.reference})", fontsize=10)
     return _save(fig, path)
@@ -223,18 +225,26 @@ def best_run_figures(sim, names, path_angles: Path, path_iae: Path, title: str,
     t, q, qd = sim.t, sim.q, sim.q_des
     n = q.shape[2]
     m = min(q.shape[1], len(labels))
-    fig = Figure(figsize=(10, 2.2 * ((n + 1) // 2)))
-    for j in range(n):
-        ax = fig.add_subplot((n + 1) // 2, 2, j + 1)
+    rows = (n + 1) // 2
+    # constrained layout keeps tick labels off the neighbouring axis labels; shared t axis: the time
+    # ticks are written once, under the bottom row
+    fig = Figure(figsize=(10, 2.0 * rows + 0.6), layout="constrained")
+    axes = fig.subplots(rows, 2, sharex=True, squeeze=False).ravel()
+    for j, ax in enumerate(axes):
+        if j >= n:
+            ax.set_visible(False)
+            continue
         ax.plot(t, qd[:, 0, j], "k--", lw=1.2, label="desired")
         for c in range(m):
             ax.plot(t, q[:, c, j], color=f"C{c}", label=labels[c])
         ax.set_ylabel(f"q{j + 1} (rad)", fontsize=8)
+        ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
-        if j == 0:
-            ax.legend(fontsize=7)
         if j >= n - 2:
-            ax.set_xlabel("t (s)")
+            ax.set_xlabel("t (s)", fontsize=8)
+            ax.tick_params(labelbottom=True)
+    handles, legend_labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, legend_labels, loc="outside lower center", ncols=len(legend_labels), fontsize=7)
     fig.suptitle(title, fontsize=10)
     _save(fig, path_angles)
     fig = Figure(figsize=(7.5, 4))
