@@ -1,15 +1,20 @@
-"""Take the README screenshots of a run's rerun recording (docs/rerun_run.png, docs/rerun_sim.png).
+"""Take the README screenshots: a run's two tabs (docs/rerun_run.png, docs/rerun_sim.png) and a
+sweep's comparison view (docs/rerun_sweep.png).
 
-    .venv/bin/python docs/screenshot.py [--rrd experiments/.../run.rrd] [--shot-python /tmp/shotvenv/bin/python]
+    .venv/bin/python docs/screenshot.py [--rrd experiments/.../run.rrd] [--sweep experiments/<exp>/<time>]
+                                        [--shot-python /tmp/shotvenv/bin/python]
 
 Without ``--rrd`` it first records a small demo run (a plain mutation + non-dominated-sorting loop
 with the real batched evaluation; no MOEA library) with :class:`RerunTracker`. It then serves the
-recording with the SDK's own ``rerun`` binary (``--serve-web`` on 127.0.0.1, free ports), opens it
+recording (a copy holding only the layout wanted, see :func:`with_blueprint`) with the SDK's own
+``rerun`` binary (``--serve-web`` on 127.0.0.1, free ports), opens it
 in headless Chromium driven by selenium (installed in a separate venv, ``--shot-python``) with all
 host names except 127.0.0.1 unresolvable (no network, the viewer's telemetry cannot leave), waits
 for the software rasteriser, and saves a PNG per layout: the recording's own blueprint (Progress
-tab) and a blueprint file (.rbl) that opens the Best solution tab on ``sim_time``. Steps and
-requirements: docs/screenshot.md.
+tab) and a blueprint file (.rbl) that opens the Best solution tab on ``sim_time``; with ``--sweep``
+also the sweep's comparison recording (written by ``tracking.merge.write_comparison``). It exits
+with status 1, naming the files, when two shots come out (nearly) identical or blank: a blueprint
+that was ignored. Steps and requirements: docs/screenshot.md.
 """
 
 from __future__ import annotations
@@ -109,6 +114,25 @@ def demo_run(run_dir: Path, pop: int = 60, n_gen: int = 40, seed: int = 0) -> Pa
     return tracker.path
 
 
+def with_blueprint(rrd: Path, blueprint, out: Path) -> Path:
+    """A copy of the recording ``rrd`` whose only blueprint is ``blueprint``. (Serving a .rbl next to
+    the recording raced with the recording's own blueprint: one shot in three showed the wrong tab.)"""
+    import rerun as rr
+    from rerun.chunk import RrdReader
+
+    from puma_bench.tracking.rerun_tracker import APPLICATION_ID
+
+    reader = RrdReader(rrd)
+    (rec,) = reader.recordings()
+    st = rr.RecordingStream(APPLICATION_ID, recording_id=rec.recording_id, send_properties=False)
+    st.save(out)
+    st.send_chunks(reader.stream())
+    st.send_blueprint(blueprint, make_active=True, make_default=True)
+    st.flush()
+    st.disconnect()
+    return out
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -147,9 +171,32 @@ def shoot(rrd: Path, png: Path, shot_python: str, *, blueprint: Path | None = No
     return png
 
 
+def check_distinct(pngs: list[Path], min_diff: float = 0.01) -> list[str]:
+    """Problems with a set of screenshots: one that is blank (a single colour: the viewer had not
+    drawn yet), or two whose mean absolute pixel difference is below ``min_diff`` (of full scale):
+    the same layout twice. Empty list: all good."""
+    from matplotlib.image import imread
+
+    imgs = {p: np.asarray(imread(p), dtype=float)[..., :3] for p in pngs}
+    problems = [f"{p} is blank" for p, im in imgs.items() if float(im.std()) < 0.02]
+    for i, a in enumerate(pngs):
+        for b in pngs[i + 1:]:
+            A, B = imgs[a], imgs[b]
+            if A.shape != B.shape:
+                continue
+            # the tab bar (4-7 % of the height, under the top bar) shows which tab is active: the
+            # same strip means the same tab, however much the data in the views differ
+            h = A.shape[0]
+            strip = slice(int(0.04 * h), int(0.07 * h))
+            if float(np.abs(A - B).mean()) < min_diff or float(np.abs(A[strip] - B[strip]).max()) == 0.0:
+                problems.append(f"{a} and {b} show the same layout")
+    return problems
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--rrd", type=Path, help="recording to show (default: record a demo run)")
+    parser.add_argument("--sweep", type=Path, help="sweep folder: also shoot its comparison view (rerun_sweep.png)")
     parser.add_argument("--out", type=Path, default=DOCS, help="folder for the PNGs (default docs/)")
     parser.add_argument("--shot-python", default="/tmp/shotvenv/bin/python", help="python with selenium")
     parser.add_argument("--wait", type=float, default=40.0, help="s to let the software rasteriser render")
@@ -162,18 +209,31 @@ def main(argv: list[str] | None = None) -> int:
     try:
         rrd = args.rrd or demo_run(work / "demo_run")
         print(f"recording: {rrd}")
-        shoot(rrd, args.out / "rerun_run.png", args.shot_python, wait=args.wait, size=args.size)
-        # the same recording opened on the "Best solution" tab: a blueprint file next to the .rrd
+        # the layouts of the current code, as blueprint files served with the recording (an older
+        # recording's own blueprint is overridden): tab 0 Progress, tab 1 Best solution on sim_time
         from rerun.chunk import RrdReader
 
         static = {c.entity_path for c in RrdReader(rrd).stream().filter(is_static=True).to_chunks()}
         names = sorted((e.split("/")[2] for e in static if e.startswith("/objectives/")),
                        key=lambda s: (len(s), s))
         n_joints = sum(1 for e in static if e.startswith("/sim/angle/"))
-        rbl = work / "best_solution.rbl"
-        make_blueprint(names, n_joints, names[:3], active_tab=1).save("puma_bench", rbl)
-        shoot(rrd, args.out / "rerun_sim.png", args.shot_python, blueprint=rbl, wait=args.wait, size=args.size)
-        print(f"wrote {args.out / 'rerun_run.png'} and {args.out / 'rerun_sim.png'}")
+        for tab, png in ((0, "rerun_run.png"), (1, "rerun_sim.png")):
+            copy = with_blueprint(rrd, make_blueprint(names, n_joints, names[:3], active_tab=tab),
+                                  work / f"tab{tab}.rrd")
+            shoot(copy, args.out / png, args.shot_python, wait=args.wait, size=args.size)
+        shots = [args.out / "rerun_run.png", args.out / "rerun_sim.png"]
+        if args.sweep:
+            from puma_bench.tracking.merge import find_runs, write_comparison
+
+            # the comparison recording alone: the viewer opens on it (in sweep.rrd it is the first of many)
+            comparison = write_comparison(find_runs(args.sweep), work / "comparison.rrd", args.sweep)
+            shoot(comparison, args.out / "rerun_sweep.png", args.shot_python, wait=args.wait, size=args.size)
+            shots.append(args.out / "rerun_sweep.png")
+        problems = check_distinct(shots)
+        if problems:
+            print("screenshot: " + "; ".join(problems) + " (raise --wait, or check the blueprint)", file=sys.stderr)
+            return 1
+        print(f"wrote {', '.join(map(str, shots))}")
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return 0
