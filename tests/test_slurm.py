@@ -9,7 +9,6 @@ running job (only temporary files left under the job's folder; a resume recomput
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
