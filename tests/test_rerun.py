@@ -20,6 +20,7 @@ from puma_bench.scenario import load_scenario
 from puma_bench.simulation import closed_loop
 from puma_bench.tracking import rerun_tracker as rt
 from puma_bench.tracking.base import GenerationStats, RunMeta
+from puma_bench.tracking import merge as merge_module
 from puma_bench.tracking.merge import merge_sweep, recording_ids
 
 RrdReader = pytest.importorskip("rerun.chunk").RrdReader
@@ -172,11 +173,54 @@ def test_generation_timeline(recording):
            RrdReader(path).stream().filter(content="/population/objectives", is_static=False).to_chunks()]
     sizes = [len(p) for c in pts for p in c["Points3D:positions"]]
     assert sizes == [POP - 1] * n_reports  # the diverged individual is left out of the scatter
-    # each axis is divided by its median over the first logged population
+    # each generation's points are divided by that generation's largest value per axis
     first = np.asarray(pts[0]["Points3D:positions"][0])
-    np.testing.assert_allclose(np.median(first, axis=0), 1.0)
-    labels = static_values(path, "/population/axes")["Arrows3D:labels"][0]
-    assert [lab.split(" /")[0] for lab in labels] == ["iae1", "iae2", "iae3"]
+    np.testing.assert_allclose(first.max(axis=0), 1.0)
+    axes = [c.to_record_batch().to_pydict() for c in
+            RrdReader(path).stream().filter(content="/population/axes", is_static=False).to_chunks()]
+    labels = [lab for c in axes for lab in c["Arrows3D:labels"]]
+    assert len(labels) == n_reports and [lab.split(" /")[0] for lab in labels[0]] == ["iae1", "iae2", "iae3"]
+    for j in range(1, N_OBJ + 1):  # min / median relative to generation 0: 1 at the start
+        for stat in ("min", "median"):
+            rel = [c.to_record_batch().to_pydict() for c in RrdReader(path).stream().filter(
+                content=f"/objectives_relative/{stat}/iae{j}", is_static=False).to_chunks()]
+            assert [v for c in rel for v in c["Scalars:scalars"]][0] == [pytest.approx(1.0)]
+
+
+def test_scatter_keeps_every_final_point_in_view(tmp_path, scenario, best):
+    """A population that moves 10x further out than generation 0 (as real runs do): read back from
+    the .rrd, every point of the final generation lies in the unit cube the scatter view's camera
+    frames, and position x the logged axis scale gives the objective values back."""
+    gains, sim = best
+    rng = np.random.default_rng(3)
+    tracker = rt.RerunTracker({})
+    tracker.start(make_meta(tmp_path, n_gen=N_GEN))
+    finals = None
+    for g in range(N_GEN + 1):
+        F = rng.uniform(0.1, 1.0, (POP, N_OBJ)) * (1 + 2.5 * g)  # generation 4: 11x generation 0
+        div = np.zeros(POP, bool)
+        X = rng.uniform(0, 100, (POP, 12))
+        gen = Generation(g, POP * (g + 1), X, F, div, X, F, div, 0.1, 0.1)
+        tracker.log_generation(gen, GenerationStats(g, POP * (g + 1), 0.5, 0.6, 3, 0, F.min(0), np.median(F, 0),
+                                                    0.1, np.zeros(POP, int), 0))
+        finals = F
+    tracker.finish(RunResult(X, finals, div, ~div, POP * (N_GEN + 1), 1.0, 0.8), gains, sim, scenario)
+    tracker.close()
+    path = tmp_path / "run.rrd"
+    chunks = [c.to_record_batch().to_pydict() for c in
+              RrdReader(path).stream().filter(content="/population/objectives", is_static=False).to_chunks()]
+    by_gen = {g: np.asarray(p) for c in chunks for g, p in zip(c["generation"], c["Points3D:positions"])}
+    last = by_gen[N_GEN]
+    assert last.shape == (POP, 3)
+    assert np.all(last >= 0) and np.all(last <= 1.0 + 1e-6)       # inside the view: the unit cube
+    axes = [c.to_record_batch().to_pydict() for c in
+            RrdReader(path).stream().filter(content="/population/axes", is_static=False).to_chunks()]
+    labels = {g: lab for c in axes for g, lab in zip(c["generation"], c["Arrows3D:labels"])}
+    scale = np.array([float(lab.split(" / ")[1]) for lab in labels[N_GEN]])
+    np.testing.assert_allclose(last * scale, finals[:, :3], rtol=2e-3)  # labels carry 3 significant digits
+    box = static_values(path, "/population/bounds")
+    np.testing.assert_allclose(box["Boxes3D:centers"][0][0], [0.5] * 3)
+    np.testing.assert_allclose(box["Boxes3D:half_sizes"][0][0], [0.5] * 3)
 
 
 def test_sim_time_timeline(recording, scenario, best):
@@ -246,15 +290,30 @@ def test_two_runs_in_one_process_do_not_mix(tmp_path, scenario, best):
 def test_merge_sweep(tmp_path, scenario, best):
     sweep = tmp_path / "sweep"
     ids = [write_run(sweep / f"{i}_seed={s}", scenario, best, seed=s).recording_id for i, s in enumerate((1, 2))]
+    for i, (s, hv) in enumerate(((1, 0.61), (2, 0.64))):   # the summaries name the runs and pick the best
+        (sweep / f"{i}_seed={s}" / "summary.json").write_text(json.dumps(
+            {"experiment": "unit", "algorithm": "nsga2", "operators": "sbx_pm", "seed": s, "final_archive_hv": hv}))
     out = merge_sweep(sweep)
     assert out == sweep / "sweep.rrd"
-    assert sorted(recording_ids(out)) == sorted(ids)
+    merged = recording_ids(out)
+    assert len(merged) == 3 and set(ids) < set(merged)   # the runs + the comparison recording
+    # the comparison: both runs' HV curves side by side under their full names, the best run's robot
+    comp = merge_module.write_comparison(sorted(sweep.rglob("run.rrd")), tmp_path / "comparison.rrd", sweep)
+    for i, s in enumerate((1, 2)):
+        name = static_values(comp, f"/compare/archive_hv/run{i}")["SeriesLines:names"][0]
+        assert name == [f"unit / nsga2 + sbx_pm / seed {s}"]
+        got = [v[0] for c in RrdReader(comp).stream().filter(content=f"/compare/archive_hv/run{i}", is_static=False)
+               for v in c.to_record_batch().to_pydict()["Scalars:scalars"]]
+        np.testing.assert_allclose(got, 0.6 + 0.01 * np.arange(N_GEN + 1))
+    rows, _ = temporal_rows(comp)
+    assert rows["/best_run/robot/links"] == rows["/best_run/sim/angle/joint1"] == scenario.n_samples + 1
+    assert "/best_run/robot/final_pose" in {c.entity_path for c in RrdReader(comp).stream().filter(is_static=True)}
     assert {b.application_id for b in RrdReader(out).blueprints()} == {"puma_bench"}
     # running it again does not swallow its own output; the CLI entry point works too
     proc = subprocess.run([sys.executable, "-m", "puma_bench.tracking.merge", str(sweep), "-o", str(tmp_path / "m.rrd")],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
-    assert sorted(recording_ids(tmp_path / "m.rrd")) == sorted(ids)
+    assert set(recording_ids(tmp_path / "m.rrd")) == set(merged)
     assert not list(sweep.glob(".*tmp")) and not list(tmp_path.glob(".*tmp"))
     with pytest.raises(FileNotFoundError):
         merge_sweep(tmp_path / "empty_nonexistent")
