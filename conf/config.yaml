@@ -30,13 +30,45 @@ print_every: 1             # console line every k generations (0 = final line on
 hydra:
   help:
     app_name: puma_bench
+    # --help stays short (< 80 lines, tests/test_app.py); the full config: --cfg job
     header: |
-      puma_bench: MOEA benchmark on PUMA 560 computed-torque gain tuning (12 gains, 6 IAE objectives).
+      puma_bench: MOEA benchmark on robot-arm computed-torque gain tuning (PD gains, one IAE objective per joint).
+      Usage: python -m puma_bench [group=option ...] [key=value ...]
+    template: |
+      ${hydra.help.header}
+      == Config groups (group=option) ==
+      $APP_CONFIG_GROUPS
+        (experiment: named set-ups; robot: the arm; scenario: the closed-loop setting; operators: variation;
+         algorithm: the MOEA; backend: the library; tracking: the rerun recording, or none)
+
+      == Main keys (key=value, [current value]; every key: --cfg job) ==
+        seed                seeds the back end's generator; same config + seed = same bits [${seed}]
+        pop_size            individuals per generation [${pop_size}]
+        n_gen               generations after the initial population [${n_gen}]
+        evaluator           numba (compiled kernel) | pinocchio (reference path) [${evaluator}]
+        num_threads         evaluator threads per run; parallel runs: hydra/launcher=joblib [${num_threads}]
+        output_root         runs go to <output_root>/<experiment>/<time>/ [${output_root}]
+        archive_mc_samples  Monte Carlo points of the archive-HV estimate [${archive_mc_samples}]
+        print_every         a console line every k generations, 0: the final line only [${print_every}]
+        experiment_name     names the output folder (set by experiment=...) [${experiment_name}]
+        scenario.* robot.* operators.* algorithm.* backend.* tracking.*   the groups' settings (--cfg job)
+
+      == Sweeps (no --multirun needed; one job per combination) ==
+        pop_size=8,12                  a comma list
+        seed=0..9                      an integer range, inclusive (Hydra's range(0,10) too)
+        robot.torque_limits=[1,2,3]    a list in brackets is one value, as is a quoted 'a,b'
+
+      == Examples ==
         python -m puma_bench experiment=realvalued                 one run
-        python -m puma_bench experiment=realvalued seed=0..9       a sweep over seeds (key=a..b, inclusive)
-        python -m puma_bench experiment=compare seed=0..9 hydra/launcher=joblib   both operator families + report
+        python -m puma_bench experiment=realvalued seed=0..9       a sweep over 10 seeds
+        python -m puma_bench experiment=smoke pop_size=8,12 n_gen=2,3   4 jobs in a few seconds
+        python -m puma_bench experiment=compare seed=0..9 hydra/launcher=joblib   both operator families, 2 cores
+        python -m puma_bench.runs experiments/                     list the runs (status, HV, time)
+        python -m puma_bench.report experiments/compare/<time>     a comparison report
+
+      ${hydra.help.footer}
     footer: |
-      Results: ${output_root}/<experiment>/<time>/ (see experiments/README.md). Hydra's own flags: --hydra-help.
+      Results: <output_root>/<experiment>/<time>/ (see experiments/README.md). Hydra's own flags: --hydra-help.
   job:
     name: puma_bench
     chdir: false

@@ -1,7 +1,9 @@
 """The experiment app: ``python -m puma_bench [experiment=NAME] [key=value ...]`` (Hydra).
 
-Besides Hydra's own syntax, an integer range ``key=a..b`` (inclusive, as users write it) turns the
-call into a multirun over a, a+1, ..., b: ``seed=0..9`` is ``--multirun seed=range(0,10)``.
+One sweep rule: any swept value makes the call a multirun, ``--multirun`` optional. A sweep is a
+comma list (``pop_size=8,12``), an integer range ``key=a..b`` (inclusive, as users write it:
+``seed=0..9`` is ``seed=range(0,10)``) or Hydra's ``range()``/``choice()``/``glob()``; a list in
+brackets (``robot.torque_limits=[1,2,3]``) or a quoted string (``key='a,b'``) is one value.
 Configs are validated before Hydra creates any folder: a bad value prints one line naming the key
 and the allowed range, and exits with status 2.
 """
@@ -55,6 +57,14 @@ def rewrite_ranges(args: list[str], multirun: bool = True) -> list[str]:
     if found and not _MULTIRUN & set(out):
         out.insert(0, "--multirun")
     return out
+
+
+def is_sweep(overrides: list[str]) -> bool:
+    """True if an override sweeps (Hydra's parser decides: ``a,b``, ``range()``, ``choice()``, ``glob()``;
+    ``[a,b]`` and ``'a,b'`` are single values). Raises Hydra's parse error on a malformed override."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    return any(o.is_sweep_override() for o in OverridesParser.create().parse_overrides(overrides))
 
 
 def _configs_to_check(overrides: list[str]):
@@ -126,26 +136,31 @@ def check_overrides(overrides: list[str]) -> bool:
 
 
 def _task(cfg: DictConfig) -> float | None:
+    from hydra.types import RunMode
+
     from . import results
+    from .console import job_say, shown
     from .run import execute
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
+    # in a sweep every line of the job says which job it is, [3], whichever launcher interleaves them
+    say = job_say(hc.job.num if hc.mode == RunMode.MULTIRUN else None)
     plain = to_plain(cfg)
     digest = results.config_digest(plain)
     done = results.read_summary(run_dir)
     if done is not None and done.get("config_digest") == digest:
-        print(f"skipping {run_dir}: complete (summary.json present, same config, final HV {done['final_hv']:.4f})")
+        say(f"skipping {shown(run_dir)}: complete (summary.json present, same config, final HV {done['final_hv']:.4f})")
         return done["final_hv"]
     if done is not None:
-        print(f"recomputing {run_dir}: its summary.json was made with a different config")
+        say(f"recomputing {shown(run_dir)}: its summary.json was made with a different config")
     if plain["evaluator"] == "numba":
         from . import kernel
 
         parallel = int(plain["num_threads"]) > 1
         if not kernel.is_compiled_cached(parallel=parallel):
-            print("compiling the simulation kernel (first run only) ...", flush=True)
-            print(f"compiled in {kernel.warmup(parallel=parallel):.1f} s", flush=True)
+            say("compiling the simulation kernel (first run only) ...")
+            say(f"compiled in {kernel.warmup(parallel=parallel):.1f} s")
     trackers = []
     if plain["tracking"].get("enabled", False):
         from .tracking.rerun_tracker import RerunTracker
@@ -154,7 +169,7 @@ def _task(cfg: DictConfig) -> float | None:
     command = " ".join(["python -m puma_bench", *hc.overrides.task])
     try:
         summary = execute(plain, run_dir, trackers=trackers, config_yaml=OmegaConf.to_yaml(cfg), command=command,
-                          extra={"config_digest": digest})
+                          extra={"config_digest": digest}, say=say)
     except BaseException as err:
         results.write_json({"type": type(err).__name__, "message": str(err),
                             "traceback": traceback.format_exc()}, run_dir / results.ERROR)
@@ -162,8 +177,8 @@ def _task(cfg: DictConfig) -> float | None:
     extra = ""
     if plain["experiment_name"] == "paper":
         extra = "  (the paper, MATLAB R2012a: 0.3341 s)"
-    print(f"done: final HV {summary['final_hv']:.4f}, archive HV {summary['final_archive_hv']:.4f}, "
-          f"elapsed time {summary['wall_time']:.4f} s{extra}; results in {run_dir}")
+    say(f"done: final HV {summary['final_hv']:.4f}, archive HV {summary['final_archive_hv']:.4f}, "
+        f"elapsed time {summary['wall_time']:.4f} s{extra}; results in {shown(run_dir)}")
     return summary["final_hv"]
 
 
@@ -175,9 +190,18 @@ def main(argv: list[str] | None = None) -> None:
     try:
         inspect_only = bool(_NO_VALIDATION & set(args))
         args = rewrite_ranges(args, multirun=not inspect_only)
+        overrides = [a for a in args if not a.startswith("-") and (not inspect_only or "=" in a)]
+        if inspect_only and is_sweep(overrides) and not _MULTIRUN & set(args):
+            raise UsageError("a sweep (a,b or a..b) makes several configs, but --cfg / --info / --help show "
+                             "one config: give a single value")
         if not inspect_only:
-            if check_overrides([a for a in args if not a.startswith("-")]) and not _MULTIRUN & set(args):
-                args.insert(0, "--multirun")  # e.g. experiment=compare sweeps both operator families
+            from .console import slow_step
+
+            with slow_step("validating the configs") as step:   # a long sweep's check takes seconds
+                sweeps_itself = check_overrides(overrides)
+                step.done = "configs valid"
+            if (sweeps_itself or is_sweep(overrides)) and not _MULTIRUN & set(args):
+                args.insert(0, "--multirun")  # a comma list, or an experiment that sweeps (compare)
     except (UsageError, ConfigError, HydraException, OmegaConfBaseException) as err:
         # ours name the key; Hydra's name the unknown group option / key or the parse error
         print(f"puma_bench: error: {' '.join(str(err).split())}", file=sys.stderr)
@@ -189,7 +213,13 @@ def main(argv: list[str] | None = None) -> None:
     if _MULTIRUN & set(args):  # argparse takes no flag between overrides: put it first
         args = ["--multirun"] + [a for a in args if a not in _MULTIRUN]
     sys.argv = [sys.argv[0]] + args
-    _app()
+    try:
+        _app()
+    finally:
+        # a sweep that Hydra ended early (a job failed: no on_multirun_end) still ends with its job table
+        from .callbacks import print_pending_table
+
+        print_pending_table()
 
 
 if __name__ == "__main__":

@@ -1,25 +1,116 @@
-"""Hydra callback: after a multirun, the sweep's merged recording and its comparison report."""
+"""Hydra callback: after a multirun, the sweep's merged recording, its comparison report and the table
+of its jobs."""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from .console import say, shown, slow_step
+
+#: the sweep the launching process is running, until its table is printed: (sweep folder, start time)
+_pending: tuple[Path, float] | None = None
+#: record of what the merged recording and the report were made from (written by us, in the sweep folder)
+STAMP = ".sweep_outputs.json"
+
 
 class SweepOutputs(Callback):
     """``on_multirun_end`` (parent process, after every job succeeded): ``sweep.rrd`` and ``report.md``
-    in the sweep folder. Hydra skips it when a job fails; run ``python -m puma_bench.report <sweep>``
-    and ``python -m puma_bench.tracking.merge <sweep>`` by hand then."""
+    in the sweep folder, then the jobs' table. Hydra skips it when a job fails; the app then prints the
+    table alone (:func:`print_pending_table`); run ``python -m puma_bench.report <sweep>`` and
+    ``python -m puma_bench.tracking.merge <sweep>`` by hand after fixing the job, or resume.
+
+    Both are skipped when the sweep's run files are those they were made from (a resumed finished sweep):
+    :func:`puma_bench.runs.index_digest` of the run folders, kept in ``<sweep>/.sweep_outputs.json``."""
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        global _pending
+        _pending = (Path(config.hydra.sweep.dir), time.time())
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        from . import results
+        from .runs import index_digest
+
+        global _pending
         sweep = Path(config.hydra.sweep.dir)
+        started = _pending[1] if _pending else None
+        digest = index_digest([sweep])
+        try:
+            stamp = results.read_json(sweep / STAMP)
+        except (OSError, ValueError):
+            stamp = {}
+        stamp = stamp if isinstance(stamp, dict) else {}
+        lines = []
         if config.tracking.get("enabled", False):
-            from .tracking.merge import merge_sweep
+            merged = sweep / "sweep.rrd"
+            if stamp.get("sweep.rrd") == digest and merged.is_file():
+                lines.append(f"merged recording: {shown(merged)} (up to date)")
+            else:
+                from .tracking.merge import merge_sweep
 
-            print(f"merged recording: {merge_sweep(sweep)}")
-        from .report import build_report
+                with slow_step("merging the recordings", after=False) as step:
+                    merged = merge_sweep(sweep)
+                lines.append(f"merged recording: {shown(merged)} ({step.seconds:.1f} s)")
+                stamp["sweep.rrd"] = digest
+                results.write_json(stamp, sweep / STAMP)
+        report = sweep / "report.md"
+        if stamp.get("report.md") == digest and report.is_file():
+            lines.append(f"report: {shown(report)} (up to date)")
+        else:
+            from .report import build_report
 
-        print(f"report: {build_report([sweep], sweep / 'report.md')}")
+            with slow_step("writing the report", after=False) as step:
+                report = build_report([sweep], report)
+            lines.append(f"report: {shown(report)} ({step.seconds:.1f} s)")
+            stamp["report.md"] = digest
+            results.write_json(stamp, sweep / STAMP)
+        print_table(sweep, started)
+        for line in lines:
+            say(line)
+        _pending = None
+
+
+def print_table(sweep: Path, started: float | None = None) -> None:
+    """The sweep's jobs, one line each: job, overrides, final HV, archive HV, time (s), status
+    (``complete (kept)``: finished before this call started, skipped)."""
+    from .runs import format_table, index
+
+    rows = index([sweep])
+    for r in rows:
+        num, _, overrides = Path(r["path"]).name.partition("_")
+        r["job"], r["overrides"] = (int(num), overrides) if num.isdigit() else (None, Path(r["path"]).name)
+        if r["status"] == "complete" and started is not None:
+            try:
+                kept = (Path(r["path"]) / "summary.json").stat().st_mtime < started
+            except OSError:
+                kept = False
+            r["status"] = "complete (kept)" if kept else "complete"
+        elif r["status"] != "complete" and r["reason"]:
+            r["status"] = f"{r['status']}: {r['reason'][:60]}"
+    rows.sort(key=lambda r: (r["job"] is None, r["job"] or 0))
+    n = {s: sum(r["status"].startswith(s) for r in rows) for s in ("complete", "failed", "incomplete", "corrupt")}
+    say(f"sweep {shown(sweep)}: {len(rows)} job(s), " + ", ".join(f"{k} {s}" for s, k in n.items() if k))
+    if rows:
+        say(format_table(rows, ("job", "overrides", "final_hv", "archive_hv", "wall_time", "status"),
+                         headers={"final_hv": "final HV", "archive_hv": "archive HV", "wall_time": "time (s)"}))
+
+
+def print_pending_table() -> None:
+    """After a sweep Hydra ended early (a job failed, so no ``on_multirun_end``): its jobs' table, and why
+    there is no report."""
+    global _pending
+    if _pending is None:
+        return
+    sweep, started = _pending
+    _pending = None
+    try:
+        print_table(sweep, started)
+    except Exception as exc:  # noqa: BLE001 - the table must not hide the sweep's own error
+        say(f"(no job table: {type(exc).__name__}: {exc})")
+        return
+    say(f"no merged recording or report: a job did not finish; fix it and re-run the same command "
+        f"(finished jobs are skipped), or: python -m puma_bench.report {shown(sweep)}")

@@ -18,7 +18,7 @@ from . import schema
 from .schema import ERROR, SUMMARY, TABLES
 
 __all__ = ["ERROR", "SUMMARY", "TABLES", "write_table", "write_run", "write_json", "read_table", "read_summary",
-           "read_json", "config_digest", "clear_partial"]
+           "read_json", "config_digest", "clear_partial", "find_runs", "run_status", "read_run_config"]
 
 
 def _umask() -> int:
@@ -150,3 +150,82 @@ def clear_partial(run_dir: Path) -> None:
         if p.is_file() and (p.name in TABLES or p.name in (SUMMARY, ERROR) or p.suffix in (".rrd", ".tmp")
                             or p.name.startswith(".")):
             p.unlink()
+
+
+# ---- the index of run folders: the sweep's job table, `python -m puma_bench.runs` and the report ----
+# (cli helper, issue 16; run_status is a minimal version until the reliability helper's lands)
+
+def find_runs(paths) -> list[Path]:
+    """Every run folder at or below ``paths`` (sorted, unique, resolved): a folder holding summary.json,
+    error.json or Hydra's ``.hydra/config.yaml``. FileNotFoundError naming a path that does not exist."""
+    found: set[Path] = set()
+    for p in paths:
+        p = Path(p)
+        if not p.exists():
+            raise FileNotFoundError(f"no such run or sweep folder: {p}")
+        if p.is_file():
+            p = p.parent
+        for root, dirs, files in os.walk(p):
+            rootp = Path(root)
+            if rootp.name == ".hydra":
+                dirs[:] = []
+                continue
+            dirs[:] = sorted(d for d in dirs if not d.endswith("_files") and d != "__pycache__")
+            if SUMMARY in files or ERROR in files or (rootp / ".hydra" / "config.yaml").is_file():
+                found.add(rootp.resolve())
+    return sorted(found)
+
+
+def _table_readable(path: Path) -> str | None:
+    """None if the parquet file's footer reads (cheap: metadata only), else why not."""
+    import pyarrow.parquet as pq
+
+    try:
+        pq.read_metadata(path)
+    except FileNotFoundError:
+        return f"{path.name} missing"
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is corrupt, whatever pyarrow raises
+        return f"{path.name} unreadable ({type(exc).__name__})"
+    return None
+
+
+def run_status(run_dir: Path) -> tuple[str, str]:
+    """(status, reason) of a run folder: ``complete`` (summary.json reads with status complete and every
+    table reads), ``corrupt`` (summary.json or a table present but unreadable, or a table missing next to a
+    complete summary), ``failed`` (error.json, no complete summary: reason = its type and message) or
+    ``incomplete`` (running or killed: neither)."""
+    run_dir = Path(run_dir)
+    sfile = run_dir / SUMMARY
+    if sfile.exists():
+        try:
+            summary = read_json(sfile)
+        except (OSError, ValueError) as exc:
+            summary, why = None, f"{SUMMARY} unreadable ({type(exc).__name__})"
+        else:
+            why = None if isinstance(summary, dict) else f"{SUMMARY} is not an object"
+        if why is None and summary.get("status") == "complete":
+            bad = [r for r in (_table_readable(run_dir / t) for t in TABLES) if r]
+            return ("corrupt", "; ".join(bad)) if bad else ("complete", "")
+        if why is not None and not (run_dir / ERROR).exists():
+            return "corrupt", why
+    if (run_dir / ERROR).exists():
+        try:
+            err = read_json(run_dir / ERROR)
+            text = f"{err.get('type', '')}: {' '.join(str(err.get('message', '')).split())}"[:200]
+        except (OSError, ValueError, AttributeError):
+            text = f"{ERROR} unreadable"
+        return "failed", text
+    return "incomplete", f"no {SUMMARY} (running or killed)"
+
+
+def read_run_config(run_dir: Path) -> dict | None:
+    """The run's resolved config as Hydra saved it (``.hydra/config.yaml``), or None if absent/unreadable:
+    the key settings of a run that wrote no summary (failed, killed)."""
+    import yaml
+
+    try:
+        with open(Path(run_dir) / ".hydra" / "config.yaml") as fh:
+            cfg = yaml.safe_load(fh)
+    except (OSError, yaml.YAMLError):
+        return None
+    return cfg if isinstance(cfg, dict) else None

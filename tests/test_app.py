@@ -70,6 +70,12 @@ def test_seed_range_multirun_basic_and_joblib_give_identical_results(tmp_path):
                       "hydra.sweep.dir=" + str(tmp_path / "joblib")], tmp_path)
     for proc in (basic, joblib):
         assert "warning" not in proc.stderr.lower(), proc.stderr[-2000:]
+        # every line of a job says which job it is, whichever launcher interleaves them
+        job_lines = [line for line in proc.stdout.splitlines() if "gen " in line or line.startswith(("[0]", "[1]"))]
+        assert sum(line.startswith("[0] gen ") for line in job_lines) == 4, proc.stdout
+        assert sum(line.startswith("[1] gen ") for line in job_lines) == 4, proc.stdout
+        assert all(line.startswith(("[0] ", "[1] ")) for line in job_lines), proc.stdout
+        assert "[1] done: final HV" in proc.stdout and f"results in {tmp_path}" not in proc.stdout  # paths relative
     a, b = runs_below(tmp_path / "basic"), runs_below(tmp_path / "joblib")
     assert [p.name for p in a] == [p.name for p in b] and len(a) == 2
     assert [read_summary(p)["seed"] for p in a] == [0, 1]
@@ -96,6 +102,71 @@ def test_integer_ranges_combine_with_hydra_sweeps(tmp_path):
                    tmp_path)
     got = sorted((read_summary(p)["pop_size"], read_summary(p)["seed"]) for p in runs_below(tmp_path / "s"))
     assert got == [(8, 0), (8, 2), (9, 0), (9, 2)], proc.stdout
+
+
+def test_a_comma_list_sweeps_without_multirun_as_typed(tmp_path):
+    """The issue's command, exactly as typed (output below the test's working directory)."""
+    proc = subprocess.run([sys.executable, "-m", "puma_bench", "experiment=smoke", "pop_size=8,12", "n_gen=2,3"],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    got = sorted((read_summary(p)["pop_size"], read_summary(p)["n_gen"]) for p in runs_below(tmp_path / "experiments"))
+    assert got == [(8, 2), (8, 3), (12, 2), (12, 3)]
+    (sweep,) = {p.parent for p in runs_below(tmp_path / "experiments")}
+    assert (sweep / "sweep.rrd").is_file() and (sweep / "report.md").is_file()
+    # the console ends with the jobs' table and where the recording and the report are (relative paths)
+    lines = proc.stdout.strip().splitlines()
+    rel = sweep.relative_to(tmp_path)
+    assert lines[-2].startswith(f"merged recording: {rel / 'sweep.rrd'} (") and lines[-1].startswith(f"report: {rel / 'report.md'} (")
+    head = next(i for i, line in enumerate(lines) if line.startswith("job  overrides"))
+    assert lines[head].split() == ["job", "overrides", "final", "HV", "archive", "HV", "time", "(s)", "status"]
+    table = lines[head + 1: head + 5]
+    for num, line in enumerate(table):
+        job = next(p for p in runs_below(sweep) if p.name.startswith(f"{num}_"))
+        s = read_summary(job)
+        cells = line.split()
+        assert cells == [str(num), job.name.partition("_")[2], f"{s['final_hv']:.4f}", f"{s['final_archive_hv']:.4f}",
+                         f"{s['wall_time']:.1f}", "complete"], line
+    assert lines[head - 1] == f"sweep {rel}: 4 job(s), 4 complete"
+
+
+def test_resume_of_a_finished_sweep_skips_every_step(tmp_path):
+    sweep = tmp_path / "s"
+    run_app(["experiment=smoke", "seed=0..1", f"hydra.sweep.dir={sweep}"], tmp_path)
+    before = {p: p.stat().st_mtime_ns for p in sweep.rglob("*") if p.is_file() and ".hydra" not in p.parts}
+    again = run_app(["experiment=smoke", "seed=0..1", f"hydra.sweep.dir={sweep}"], tmp_path)
+    assert again.stdout.count("skipping") == 2
+    assert "sweep.rrd (up to date)" in again.stdout and "report.md (up to date)" in again.stdout
+    assert again.stdout.count("complete (kept)") == 2
+    after = {p: p.stat().st_mtime_ns for p in sweep.rglob("*") if p.is_file() and ".hydra" not in p.parts}
+    changed = sorted(str(p.relative_to(sweep)) for p in after if before.get(p) != after[p])
+    assert changed == ["multirun.yaml"], changed     # Hydra's own record of the call; no result rewritten
+    # a changed run (its summary rewritten) makes the report and the recording stale again
+    first = runs_below(sweep)[0]
+    (first / "summary.json").write_text((first / "summary.json").read_text())
+    third = run_app(["experiment=smoke", "seed=0..1", f"hydra.sweep.dir={sweep}"], tmp_path)
+    assert "up to date" not in third.stdout
+
+
+def test_help_is_short_and_names_every_group_option(tmp_path):
+    from puma_bench.paths import conf_dir, group_options
+
+    proc = run_app(["--help"], tmp_path)
+    lines = proc.stdout.splitlines()
+    assert len(lines) < 80, len(lines)
+    for group in sorted(p.name for p in conf_dir().iterdir() if p.is_dir() and not p.name.startswith("_")):
+        assert f"{group}: {', '.join(group_options(group))}" in proc.stdout, group
+    for key in ("seed", "pop_size", "n_gen", "evaluator", "num_threads", "output_root", "archive_mc_samples",
+                "print_every", "experiment_name"):
+        assert any(line.split()[:1] == [key] for line in lines), key
+    assert "--cfg job" in proc.stdout and "pop_size=8,12 n_gen=2,3" in proc.stdout
+    assert "kp1" not in proc.stdout and "dh:" not in proc.stdout      # the config itself stays behind --cfg job
+
+
+def test_brackets_and_quotes_are_one_value_and_a_sweep_cannot_be_shown(tmp_path):
+    proc = run_app([*SMOKE, "experiment_name='a,b'", "robot.torque_limits=[1,2,3,4,5,6]", "--cfg", "job"], tmp_path)
+    assert "experiment_name: a,b" in proc.stdout and "- 1" in proc.stdout
+    proc = run_app([*SMOKE, "pop_size=8,12", "--cfg", "job"], tmp_path, check=False)
+    assert proc.returncode == 2 and "give a single value" in proc.stderr and len(proc.stderr.splitlines()) == 1
 
 
 def test_cfg_job_and_help_still_work(tmp_path):
