@@ -195,7 +195,11 @@ def main(argv: list[str] | None = None) -> None:
             raise UsageError("a sweep (a,b or a..b) makes several configs, but --cfg / --info / --help show "
                              "one config: give a single value")
         if not inspect_only:
+            from .callbacks import resume_finished
             from .console import slow_step
+
+            if resume_finished(overrides):   # a finished sweep run again: nothing to validate or launch
+                return
 
             with slow_step("validating the configs") as step:   # a long sweep's check takes seconds
                 sweeps_itself = check_overrides(overrides)

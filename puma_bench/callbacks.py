@@ -68,10 +68,70 @@ class SweepOutputs(Callback):
             lines.append(f"report: {shown(report)} ({step.seconds:.1f} s)")
             stamp["report.md"] = digest
             results.write_json(stamp, sweep / STAMP)
+        # what the finished sweep was: a resume of the very same call finds it here (resume_finished)
+        overrides = list(config.hydra.overrides.task) + list(config.hydra.overrides.hydra)
+        stamp["call"] = {"overrides": _call_key(overrides), "conf": conf_digest(), "index": digest,
+                         "complete": all(results.run_status(d)[0] == "complete" for d in results.find_runs([sweep]))}
+        results.write_json(stamp, sweep / STAMP)
         print_table(sweep, started)
         for line in lines:
             say(line)
         _pending = None
+
+
+def conf_digest() -> str:
+    """SHA-256 of every file of the config root (an edited experiment file changes the jobs' configs)."""
+    import hashlib
+
+    from .paths import conf_dir
+
+    h = hashlib.sha256()
+    root = conf_dir()
+    for f in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
+        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _call_key(overrides) -> list[str]:
+    return sorted(o for o in overrides if not o.startswith("-") and not o.startswith("hydra.mode="))
+
+
+def resume_finished(overrides: list[str]) -> bool:
+    """A resume of a sweep that already finished, by the default (in-process) launcher: the same overrides
+    into the same ``hydra.sweep.dir``, the same config files, no run file changed since (and the same code,
+    :func:`puma_bench.runs.index_digest`), every job complete. Then every job would be skipped and the
+    merged recording and the report are current: say so, print the table and return True, in a second
+    instead of composing, validating and launching every job again. False (and nothing printed) otherwise.
+    Other launchers always take the full path, so their jobs' logs say "skipping" as before."""
+    from . import results
+    from .runs import index_digest
+
+    given = [o.split("=", 1)[1] for o in overrides if o.startswith("hydra.sweep.dir=")]
+    if len(given) != 1 or any(o.startswith("hydra/launcher=") for o in overrides):
+        return False
+    sweep = Path(given[0])
+    try:
+        stamp = results.read_json(sweep / STAMP)
+        call = stamp["call"]
+        if not call["complete"] or call["overrides"] != _call_key(overrides) or call["conf"] != conf_digest():
+            return False
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+    if not (sweep / "report.md").is_file() or ("sweep.rrd" in stamp and not (sweep / "sweep.rrd").is_file()):
+        return False
+    if call["index"] != index_digest([sweep]):
+        return False
+    say(f"resuming {shown(sweep)}: every job is complete with this config and code; nothing to run")
+    for d in results.find_runs([sweep]):
+        num = d.name.partition("_")[0]
+        done = results.read_summary(d) or {}
+        say(f"[{num}] skipping {shown(d)}: complete (summary.json present, same config, "
+            f"final HV {done.get('final_hv', float('nan')):.4f})")
+    print_table(sweep, time.time())
+    if "sweep.rrd" in stamp:
+        say(f"merged recording: {shown(sweep / 'sweep.rrd')} (up to date)")
+    say(f"report: {shown(sweep / 'report.md')} (up to date)")
+    return True
 
 
 def print_table(sweep: Path, started: float | None = None) -> None:

@@ -134,7 +134,8 @@ def test_resume_of_a_finished_sweep_skips_every_step(tmp_path):
     run_app(["experiment=smoke", "seed=0..1", f"hydra.sweep.dir={sweep}"], tmp_path)
     before = {p: p.stat().st_mtime_ns for p in sweep.rglob("*") if p.is_file() and ".hydra" not in p.parts}
     again = run_app(["experiment=smoke", "seed=0..1", f"hydra.sweep.dir={sweep}"], tmp_path)
-    assert again.stdout.count("skipping") == 2
+    assert again.stdout.count("skipping") == 2 and "nothing to run" in again.stdout
+    assert "validating" not in again.stdout and "Launching" not in again.stderr + again.stdout
     assert "sweep.rrd (up to date)" in again.stdout and "report.md (up to date)" in again.stdout
     assert again.stdout.count("complete (kept)") == 2
     after = {p: p.stat().st_mtime_ns for p in sweep.rglob("*") if p.is_file() and ".hydra" not in p.parts}
@@ -144,7 +145,8 @@ def test_resume_of_a_finished_sweep_skips_every_step(tmp_path):
     first = runs_below(sweep)[0]
     (first / "summary.json").write_text((first / "summary.json").read_text())
     third = run_app(["experiment=smoke", "seed=0..1", f"hydra.sweep.dir={sweep}"], tmp_path)
-    assert "up to date" not in third.stdout
+    assert "up to date" not in third.stdout and "nothing to run" not in third.stdout
+    assert third.stdout.count("skipping") == 2
 
 
 def test_help_is_short_and_names_every_group_option(tmp_path):

@@ -48,8 +48,8 @@ def parse(stdout):
     lines = stdout.splitlines()
     header = lines[0].split()
     assert header[:3] == ["experiment", "robot", "scenario"] and header[-1] == "folder"
-    return {line.split()[-1]: dict(zip(header, line.split())) for line in lines[1:] if line and not line[0].isspace()
-            and "run(s):" not in line}
+    rows = [line.split() for line in lines[1:] if line and not line[0].isspace()]
+    return {cells[-1]: dict(zip(header, cells)) for cells in rows if len(cells) == len(header)}
 
 
 def test_every_run_is_listed_with_its_status(folders):
