@@ -103,12 +103,12 @@ def resume_finished(overrides: list[str]) -> bool:
     merged recording and the report are current: say so, print the table and return True, in a second
     instead of composing, validating and launching every job again. False (and nothing printed) otherwise.
     Other launchers always take the full path, so their jobs' logs say "skipping" as before."""
-    from . import results
-    from .runs import index_digest
-
     given = [o.split("=", 1)[1] for o in overrides if o.startswith("hydra.sweep.dir=")]
     if len(given) != 1 or any(o.startswith("hydra/launcher=") for o in overrides):
         return False
+    from . import results
+    from .runs import index_digest
+
     sweep = Path(given[0])
     try:
         stamp = results.read_json(sweep / STAMP)

@@ -140,7 +140,7 @@ def test_resume_of_a_finished_sweep_skips_every_step(tmp_path):
     assert again.stdout.count("complete (kept)") == 2
     after = {p: p.stat().st_mtime_ns for p in sweep.rglob("*") if p.is_file() and ".hydra" not in p.parts}
     changed = sorted(str(p.relative_to(sweep)) for p in after if before.get(p) != after[p])
-    assert changed == ["multirun.yaml"], changed     # Hydra's own record of the call; no result rewritten
+    assert changed == [], changed     # not even Hydra's multirun.yaml: nothing was launched
     # a changed run (its summary rewritten) makes the report and the recording stale again
     first = runs_below(sweep)[0]
     (first / "summary.json").write_text((first / "summary.json").read_text())

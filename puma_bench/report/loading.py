@@ -11,7 +11,6 @@ and counted (``Run.counts``), so no NaN or inf reaches an indicator, a table or 
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,7 +21,6 @@ from .. import results, schema
 
 #: summary.json fields that identify a group of runs (the default grouping of the report).
 GROUP_FACTORS = ("backend", "algorithm", "operators", "pop_size", "n_gen")
-_RUN_MARKERS = (schema.SUMMARY, schema.ERROR)
 
 
 @dataclass
@@ -83,23 +81,9 @@ class Run:
 
 
 def find_run_dirs(paths) -> list[Path]:
-    """Every run folder at or below ``paths`` (sorted, unique)."""
-    found: set[Path] = set()
-    for p in paths:
-        p = Path(p)
-        if not p.exists():
-            raise FileNotFoundError(f"no such run or sweep folder: {p}")
-        if p.is_file():
-            p = p.parent
-        for root, dirs, files in os.walk(p):
-            dirs[:] = sorted(d for d in dirs if not d.endswith("_files") and d != "__pycache__")
-            rootp = Path(root)
-            if rootp.name == ".hydra":
-                dirs[:] = []
-                continue
-            if any(m in files for m in _RUN_MARKERS) or (rootp / ".hydra" / "config.yaml").is_file():
-                found.add(rootp.resolve())
-    return sorted(found)
+    """Every run folder at or below ``paths`` (sorted, unique): the index the sweep's job table, the
+    resume check and ``python -m puma_bench.runs`` use too (:func:`puma_bench.results.find_runs`)."""
+    return results.find_runs(paths)
 
 
 def _error_message(d: Path) -> str | None:
