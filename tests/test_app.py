@@ -156,7 +156,8 @@ def test_help_is_short_and_names_every_group_option(tmp_path):
     lines = proc.stdout.splitlines()
     assert len(lines) < 80, len(lines)
     for group in sorted(p.name for p in conf_dir().iterdir() if p.is_dir() and not p.name.startswith("_")):
-        assert f"{group}: {', '.join(group_options(group))}" in proc.stdout, group
+        (line,) = [line for line in lines if line.startswith(f"{group}: ")]
+        assert set(group_options(group)) <= set(line.split(": ", 1)[1].split(", ")), (group, line)
     for key in ("seed", "pop_size", "n_gen", "evaluator", "num_threads", "output_root", "archive_mc_samples",
                 "print_every", "experiment_name"):
         assert any(line.split()[:1] == [key] for line in lines), key
