@@ -21,7 +21,10 @@ import hydra  # noqa: E402
 from hydra.core.hydra_config import HydraConfig  # noqa: E402
 from omegaconf import DictConfig, OmegaConf  # noqa: E402
 
+from .backends.searchpath import register as _register_backend_configs  # noqa: E402
 from .paths import conf_dir  # noqa: E402
+
+_register_backend_configs()  # installed back ends' conf/backend/<name>.yaml (docs/backend.md)
 
 _RANGE = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<a>-?\d+)\.\.(?P<b>-?\d+)$")
 _RANGEISH = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<value>-?\d*\.\.-?\d*)$")
@@ -56,6 +59,22 @@ def rewrite_ranges(args: list[str], multirun: bool = True) -> list[str]:
     if found and not _MULTIRUN & set(out):
         out.insert(0, "--multirun")
     return out
+
+
+def check_backend(overrides: list[str]) -> None:
+    """``backend=NAME`` (or a sweep of names) must name an installed back end: one line naming them
+    (Hydra's own message would list the config files over several lines)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from .backends import available_backends
+
+    for o in OverridesParser.create().parse_overrides(overrides):
+        if o.get_key_element().lstrip("+~") != "backend" or o.is_delete():
+            continue
+        for name in (o.sweep_string_iterator() if o.is_sweep_override() else [o.get_value_element_as_str()]):
+            if name not in available_backends():
+                raise UsageError(f"backend={name}: unknown back end; allowed: {', '.join(available_backends())} "
+                                 f"(installed in the entry-point group puma_bench.backends)")
 
 
 MAX_CHECKED = 400   # configs validated up front at most (a sweep larger than that is checked on a sample)
@@ -159,6 +178,7 @@ def main(argv: list[str] | None = None) -> None:
         inspect_only = bool(_NO_VALIDATION & set(args))
         args = rewrite_ranges(args, multirun=not inspect_only)
         if not inspect_only:
+            check_backend([a for a in args if not a.startswith("-")])
             if check_overrides([a for a in args if not a.startswith("-")]) and not _MULTIRUN & set(args):
                 args.insert(0, "--multirun")  # e.g. experiment=compare sweeps both operator families
     except ValueError as err:

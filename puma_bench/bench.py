@@ -147,8 +147,10 @@ def _default_cfg(**overrides) -> dict:
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
+    from .backends.searchpath import register
     from .paths import conf_dir
 
+    register()
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         cfg = compose("config", overrides=["experiment=realvalued", *[f"{k}={v}" for k, v in overrides.items()]])
     return OmegaConf.to_container(cfg, resolve=True)

@@ -88,8 +88,20 @@ def test_unsupported_combinations_are_refused_up_front(backend, kwargs, match):
 
 
 def test_unknown_backend():
-    with pytest.raises(ValueError, match="unknown backend 'jmetal'; allowed: pymoo, deap"):
+    with pytest.raises(ValueError, match="unknown backend 'jmetal'; allowed: deap, optuna, pymoo "):
         get_backend("jmetal")
+
+
+def test_built_in_back_ends_are_entry_points_of_the_distribution():
+    from importlib import metadata
+
+    eps = {ep.name: ep.value for ep in metadata.distribution("puma-bench").entry_points
+           if ep.group == "puma_bench.backends"}
+    assert eps == {"pymoo": "puma_bench.backends.pymoo_backend:PymooBackend",
+                   "deap": "puma_bench.backends.deap_backend:DeapBackend",
+                   "optuna": "puma_bench.backends.optuna_backend:OptunaBackend"}
+    assert {name: type(get_backend(name)).__name__ for name in eps} == {
+        "pymoo": "PymooBackend", "deap": "DeapBackend", "optuna": "OptunaBackend"}
 
 
 @pytest.mark.parametrize("backend", ["pymoo", "deap"])
