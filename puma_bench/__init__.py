@@ -1,11 +1,15 @@
 """puma_bench: MOEA benchmark suite on PUMA 560 computed-torque gain tuning.
 
 ``puma_bench.evaluate(X, scenario="realistic")`` -> (N, 6) IAE objectives (rad) of (N, 12) gains.
+``puma_bench.tuning_problem(robot=..., scenario=...)``: the problem for any optimiser (batched
+callable, pymoo ``Problem``, Optuna objective) and a recorder that writes its runs for the report.
 """
 
 __version__ = "0.1.0"
 
 from .problem import evaluate, reference_gains, simulate  # noqa: E402
 from .robots import puma560  # noqa: E402
+from .tuning import RunRecorder, TuningProblem, tuning_problem  # noqa: E402
 
-__all__ = ["evaluate", "simulate", "reference_gains", "puma560", "__version__"]
+__all__ = ["evaluate", "simulate", "reference_gains", "puma560", "tuning_problem", "TuningProblem", "RunRecorder",
+           "__version__"]

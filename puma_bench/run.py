@@ -147,25 +147,42 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
     for tr in trackers:
         tr.close()
     tracking_time = observer.tracking_time + time.perf_counter() - t0
+    fields = {"seed": spec.seed, "experiment": meta.experiment, "algorithm": meta.algorithm,
+              "operators": meta.operators, "backend": backend.name, "evaluator": cfg["evaluator"],
+              "pop_size": spec.pop_size, "n_gen": spec.n_gen, "tracking_time": tracking_time, "command": command,
+              **(extra or {})}
+    return write_run(run_dir, scenario, robot, res, observer, fields)
+
+
+def write_run(run_dir: Path, scenario: Scenario, robot: str, res: RunResult, observer: RunObserver,
+              fields: Mapping[str, Any]) -> dict[str, Any]:
+    """Write a finished run's tables, then (last, so that its presence means complete) summary.json.
+
+    The one writer of run folders: the app's runs and :class:`puma_bench.tuning.RunRecorder`'s (an
+    optimiser outside the suite) go through it. ``fields``: what identifies the run (seed,
+    experiment, algorithm, operators, backend, evaluator, pop_size, n_gen, command, tracking_time,
+    ...), merged into the summary.
+    """
+    run_dir = Path(run_dir)
+    var, obj = names(scenario.n_joints)
+    best = best_compromise(res.F)
     pop, arc = _tables(res, observer.archive, scenario.n_joints)
     results.write_parquet(observer.history(), run_dir / "history.parquet")
     results.write_parquet(pop, run_dir / "population.parquet")
     results.write_parquet(arc, run_dir / "archive.parquet")
     last = observer.last
     summary = {
-        "status": "complete", "seed": spec.seed, "experiment": meta.experiment, "scenario": scenario.name,
-        "robot": robot, "algorithm": meta.algorithm, "operators": meta.operators, "backend": backend.name,
-        "evaluator": cfg["evaluator"], "pop_size": spec.pop_size, "n_gen": spec.n_gen, "n_evals": res.n_evals,
+        "status": "complete", "scenario": scenario.name, "robot": robot, "n_evals": res.n_evals,
         "final_hv": last.hv, "final_archive_hv": last.archive_hv, "final_archive_hv_se": observer.archive.hv_se,
         "archive_size": len(observer.archive), "hv_reference": scenario.hv_reference.tolist(),
         "n_obj": scenario.n_joints, "objective_names": obj, "variable_names": var,
-        "wall_time": res.wall_time, "eval_time": res.eval_time, "tracking_time": tracking_time,
+        "wall_time": res.wall_time, "eval_time": res.eval_time, "tracking_time": 0.0,
         "n_diverged_total": int(sum(r["n_diverged"] for r in observer.rows)),
         "best_compromise": {"gains": dict(zip(var, map(float, res.X[best]))),
                             "iae": dict(zip(obj, map(float, res.F[best])))},
-        "versions": package_versions(), "git_commit": git_commit(), "command": command,
+        "versions": package_versions(), "git_commit": git_commit(), "command": "",
         "platform": platform.platform(),
-        **(extra or {}),
+        **fields,
     }
     json.dumps(summary, allow_nan=False)  # fail here, not half-way through writing, if anything is not finite
     results.write_json(summary, run_dir / results.SUMMARY)
