@@ -2,8 +2,8 @@
 #   robot/     puma_bench.robots      the arm's parameters (and its trajectory)
 #   scenario/  puma_bench.scenario    closed-loop setting (ideal | paper | realistic)
 #   operators/ puma_bench.operators   variation operators (realvalued | realvalued_line | sbx_pm)
-#   algorithm/ puma_bench.backends    MOEA (nsga2 | nsga3 | moead | smsemoa | agemoea)
-#   backend/   puma_bench.backends    library (pymoo | deap)
+#   algorithm/ puma_bench.backends    MOEA (nsga2 | nsga3 | moead | smsemoa | agemoea | tpe)
+#   backend/   puma_bench.backends    library (pymoo | deap | optuna | an installed plugin: docs/backend.md)
 #   tracking/  puma_bench.tracking    rerun recording (rerun | none)
 #   experiment/                        named set-ups (realvalued, sbx_pm, compare, paper, smoke, ...)
 defaults:

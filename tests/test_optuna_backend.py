@@ -66,10 +66,11 @@ def test_one_batched_evaluation_per_generation_and_the_reports(algorithm, operat
     assert res.nondominated.any()
 
 
-def test_same_seed_same_bits_other_seed_other_bits():
+@pytest.mark.parametrize("algorithm, operators", [("nsga2", "realvalued"), ("nsga3", "sbx_pm"), ("tpe", "sbx_pm")])
+def test_same_seed_same_bits_other_seed_other_bits(algorithm, operators):
     def run(seed):
         rec = Recorder()
-        get_backend("optuna").run(PROBLEM, spec("nsga2", "realvalued", seed=seed), rec)
+        get_backend("optuna").run(PROBLEM, spec(algorithm, operators, seed=seed, n_gen=2), rec)
         return np.vstack([g.new_X for g in rec.gens]), rec.gens[-1].F
 
     a, b, c = run(3), run(3), run(4)
