@@ -147,17 +147,18 @@ def _default_cfg(**overrides) -> dict:
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from .backends.searchpath import register
     from .paths import conf_dir
 
-    register()
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         cfg = compose("config", overrides=["experiment=realvalued", *[f"{k}={v}" for k, v in overrides.items()]])
     return OmegaConf.to_container(cfg, resolve=True)
 
 
 def section_optimizer(args) -> None:
-    """Optimiser overhead per generation (all but the batched evaluation) at pop 100, both back ends."""
+    """Optimiser overhead per generation (all but the batched evaluation) at pop 100: pymoo, DEAP and
+    Optuna (ask-tell, one batch per generation; skipped if the optional extra is not installed)."""
+    import importlib.util
+
     from .backends import get_backend
     from .backends.base import RunSpec
     from .problem import batch_problem
@@ -167,10 +168,11 @@ def section_optimizer(args) -> None:
     print(f"  {'back end':>8} {'operators':>11} {'eval ms/gen':>12} {'overhead ms/gen':>16} {'overhead/eval':>14}")
     problem = batch_problem(args.scenario)
     problem.evaluate(np.full((8, problem.n_var), 50.0))  # compile / load the kernel outside the timing
-    for backend in ("pymoo", "deap"):
+    backends = ["pymoo", "deap"] + (["optuna"] if importlib.util.find_spec("optuna") else [])
+    for backend in backends:
         for ops in ("sbx_pm", "realvalued"):
             spec = RunSpec(algorithm=load_group("algorithm", "nsga2"), operators=load_group("operators", ops),
-                           pop_size=100, n_gen=args.generations, seed=0)
+                           pop_size=100, n_gen=args.generations, seed=0, options=load_group("backend", backend))
             best = None
             for _ in range(3):
                 res = get_backend(backend).run(problem, spec)
@@ -179,6 +181,8 @@ def section_optimizer(args) -> None:
             gens = args.generations + 1
             ev, over = best.eval_time / gens * 1e3, (best.wall_time - best.eval_time) / gens * 1e3
             print(f"  {backend:>8} {ops:>11} {ev:12.2f} {over:16.2f} {over / ev:13.2f}x")
+    if "optuna" not in backends:
+        print("   optuna: not installed (pip install -e '.[optuna]')")
 
 
 def section_tracking(args) -> None:
