@@ -8,7 +8,7 @@ from puma_bench.backends import get_backend
 from puma_bench.backends.base import RunSpec
 from puma_bench.metrics import dominates_any, hypervolume, nondominated_mask
 from puma_bench.paths import load_group
-from puma_bench.problem import batch_problem, evaluate
+from puma_bench.problem import batch_problem, evaluate, hv_reference
 from puma_bench.scenario import load_scenario
 
 EVALUATOR = "pinocchio"
@@ -55,7 +55,7 @@ def test_same_seed_same_bits_different_seed_different_result(backend, operators)
     def run(seed):
         rec = Recorder()
         res = get_backend(backend).run(PROBLEM, spec(operators=operators, seed=seed, n_gen=3), rec)
-        hv = [hypervolume(g.F, load_scenario("realistic").hv_reference) for g in rec.gens]
+        hv = [hypervolume(g.F, hv_reference(load_scenario("realistic"))) for g in rec.gens]
         return res, hv
 
     (a, hv_a), (b, hv_b), (c, _) = run(5), run(5), run(6)
@@ -113,12 +113,13 @@ def test_nsga2_sbx_pm_beats_random_search_at_equal_evaluations(backend):
     the search finds better solutions than chance: the archive of everything NSGA-II evaluated has
     a larger exact HV than the archive of as many uniform random gain vectors."""
     sc = load_scenario("realistic")
+    ref = hv_reference(sc)
     for seed in range(5):
         rec = Recorder()
         res = get_backend(backend).run(PROBLEM, spec(pop_size=40, n_gen=30, seed=seed), rec)
         F = np.vstack([g.new_F for g in rec.gens])
         Xr = np.random.default_rng(1000 + seed).uniform(PROBLEM.xl, PROBLEM.xu, (res.n_evals, 12))
         Fr = evaluate(Xr, sc, evaluator=EVALUATOR)
-        hv_ga = hypervolume(F[nondominated_mask(F)], sc.hv_reference)
-        hv_rs = hypervolume(Fr[nondominated_mask(Fr)], sc.hv_reference)
+        hv_ga = hypervolume(F[nondominated_mask(F)], ref)
+        hv_rs = hypervolume(Fr[nondominated_mask(Fr)], ref)
         assert hv_ga > hv_rs, (backend, seed, hv_ga, hv_rs)
