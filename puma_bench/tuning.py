@@ -18,6 +18,7 @@ Example: README.md, "Bring your own optimiser".
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +27,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .backends.base import BatchProblem, Generation, RunResult, TimedEvaluation
-from .problem import batch_problem
+from .problem import batch_problem, hv_reference
 from .scenario import Scenario, load_scenario
 
 
@@ -112,6 +113,7 @@ def tuning_problem(robot: str = "puma560", scenario: str = "realistic", *, evalu
                    num_threads: int = 1) -> TuningProblem:
     """The gain-tuning problem of ``robot`` (conf/robot) in ``scenario`` (conf/scenario) for any optimiser."""
     sc = load_scenario(scenario, robot=robot)
+    sc = dataclasses.replace(sc, hv_reference=hv_reference(sc))   # as the app does: the reports' HV reference
     return TuningProblem(robot=robot, scenario=sc, batch=batch_problem(sc, evaluator=evaluator, num_threads=num_threads),
                          evaluator=evaluator)
 
