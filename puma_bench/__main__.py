@@ -21,6 +21,8 @@ from omegaconf.errors import OmegaConfBaseException
 
 from .config import ConfigError
 from .paths import conf_dir, to_plain
+from .backends.searchpath import register as _register_backend_configs
+
 
 _RANGE = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<a>-?\d+)\.\.(?P<b>-?\d+)$")
 _RANGEISH = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<value>-?\d*\.\.-?\d*)$")
@@ -55,6 +57,22 @@ def rewrite_ranges(args: list[str], multirun: bool = True) -> list[str]:
     if found and not _MULTIRUN & set(out):
         out.insert(0, "--multirun")
     return out
+
+
+def check_backend(overrides: list[str]) -> None:
+    """``backend=NAME`` (or a sweep of names) must name an installed back end: one line naming them
+    (Hydra's own message would list the config files over several lines)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from .backends import available_backends
+
+    for o in OverridesParser.create().parse_overrides(overrides):
+        if o.get_key_element().lstrip("+~") != "backend" or o.is_delete():
+            continue
+        for name in (o.sweep_string_iterator() if o.is_sweep_override() else [o.get_value_element_as_str()]):
+            if name not in available_backends():
+                raise UsageError(f"backend={name}: unknown back end; allowed: {', '.join(available_backends())} "
+                                 f"(installed in the entry-point group puma_bench.backends)")
 
 
 def _configs_to_check(overrides: list[str]):
@@ -172,10 +190,12 @@ _app = hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="
 
 def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
+    _register_backend_configs()  # installed back ends' conf/backend/<name>.yaml (docs/backend.md)
     try:
         inspect_only = bool(_NO_VALIDATION & set(args))
         args = rewrite_ranges(args, multirun=not inspect_only)
         if not inspect_only:
+            check_backend([a for a in args if not a.startswith("-")])
             if check_overrides([a for a in args if not a.startswith("-")]) and not _MULTIRUN & set(args):
                 args.insert(0, "--multirun")  # e.g. experiment=compare sweeps both operator families
     except (UsageError, ConfigError, HydraException, OmegaConfBaseException) as err:
