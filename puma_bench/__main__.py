@@ -23,6 +23,8 @@ from omegaconf.errors import OmegaConfBaseException
 
 from .config import ConfigError
 from .paths import conf_dir, to_plain
+from .backends.searchpath import register as _register_backend_configs
+
 
 _RANGE = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<a>-?\d+)\.\.(?P<b>-?\d+)$")
 _RANGEISH = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<value>-?\d*\.\.-?\d*)$")
@@ -65,6 +67,22 @@ def is_sweep(overrides: list[str]) -> bool:
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     return any(o.is_sweep_override() for o in OverridesParser.create().parse_overrides(overrides))
+
+
+def check_backend(overrides: list[str]) -> None:
+    """``backend=NAME`` (or a sweep of names) must name an installed back end: one line naming them
+    (Hydra's own message would list the config files over several lines)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from .backends import available_backends
+
+    for o in OverridesParser.create().parse_overrides(overrides):
+        if o.get_key_element().lstrip("+~") != "backend" or o.is_delete():
+            continue
+        for name in (o.sweep_string_iterator() if o.is_sweep_override() else [o.get_value_element_as_str()]):
+            if name not in available_backends():
+                raise UsageError(f"backend={name}: unknown back end; allowed: {', '.join(available_backends())} "
+                                 f"(installed in the entry-point group puma_bench.backends)")
 
 
 def _configs_to_check(overrides: list[str]):
@@ -187,6 +205,7 @@ _app = hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="
 
 def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
+    _register_backend_configs()  # installed back ends' conf/backend/<name>.yaml (docs/backend.md)
     try:
         inspect_only = bool(_NO_VALIDATION & set(args))
         args = rewrite_ranges(args, multirun=not inspect_only)
@@ -198,6 +217,7 @@ def main(argv: list[str] | None = None) -> None:
             from .callbacks import resume_finished
             from .console import slow_step
 
+            check_backend(overrides)
             if resume_finished(overrides):   # a finished sweep run again: nothing to validate or launch
                 return
 
