@@ -1,24 +1,67 @@
 """A run's files on disk: the one writer and the one reader of them (columns: :mod:`puma_bench.schema`).
 
-Writes are atomic (temp file + rename), so an interrupted run never looks complete; a run is complete
-when its summary.json (written last) says so and its tables exist (see experiments/README.md).
+Writes are atomic (temp file named ``.<name>.<pid>.<token>.puma_bench.tmp`` + rename), so an
+interrupted run never looks complete and nothing under a final name is ever partial. A run is
+complete when its summary.json (written last) says so and every file it lists has the recorded size
+and SHA-256 and its tables pass the schema (:func:`run_status`; see experiments/README.md).
 """
 
 from __future__ import annotations
 
+import errno
+import hashlib
 import json
 import os
-import tempfile
+import re
+import secrets
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from . import schema
 from .schema import ERROR, SUMMARY, TABLES
 
 __all__ = ["ERROR", "SUMMARY", "TABLES", "write_table", "write_run", "write_json", "read_table", "read_summary",
-           "read_json", "config_digest", "clear_partial"]
+           "read_json", "config_digest", "clear_partial", "tmp_path", "file_record", "run_status", "verify_files",
+           "remove_stale_tmp", "TMP_SUFFIX"]
+
+#: every temporary file the suite writes ends so; nothing a user keeps is named like this
+TMP_SUFFIX = ".puma_bench.tmp"
+_TMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>\d+)\.(?P<token>[0-9a-f]{12})" + re.escape(TMP_SUFFIX) + "$")
+
+
+def tmp_path(path: Path) -> Path:
+    """A temporary name next to ``path`` that only this process can produce:
+    ``.<name>.<pid>.<12 hex>.puma_bench.tmp`` (the pid lets a later run tell a dead writer's leftover)."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(6)}{TMP_SUFFIX}")
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:   # someone else's live process
+        return True
+    return True
+
+
+def remove_stale_tmp(folder: Path) -> list[Path]:
+    """Remove the temporary files of :func:`tmp_path`'s pattern in ``folder`` whose writer is dead
+    (a killed run's leftovers); nothing else is touched. Returns what was removed."""
+    removed = []
+    folder = Path(folder)
+    if not folder.is_dir():
+        return removed
+    for p in folder.iterdir():
+        m = _TMP.match(p.name)
+        if m and p.is_file() and int(m["pid"]) != os.getpid() and not _pid_alive(int(m["pid"])):
+            p.unlink(missing_ok=True)
+            removed.append(p)
+    return removed
 
 
 def _umask() -> int:
@@ -32,11 +75,12 @@ def _atomic(path: Path, write) -> Path:
     """Write through a temp file in the same folder, then rename: readers never see half a file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    tmp = tmp_path(path)
     try:
+        os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666 & ~_umask()))
         write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())   # mkstemp makes 0600; results are as readable as any file
+        with open(tmp, "rb+") as fh:   # on disk before the rename: a crash never leaves a short final file
+            os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -61,10 +105,11 @@ def write_table(df: pd.DataFrame, run_dir: Path, table: str, n_joints: int) -> P
 
 
 def write_run(run_dir: Path, n_joints: int, *, history: pd.DataFrame | None, population: pd.DataFrame,
-              archive: pd.DataFrame, summary: dict[str, Any] | None) -> Path:
+              archive: pd.DataFrame, summary: dict[str, Any] | None, recordings: tuple[str, ...] = ()) -> Path:
     """Write a run's files, the summary last (its presence marks the run complete). The one writer of
     run folders: the run uses it, and so do the synthetic runs of the tests (``history=None`` or
-    ``summary=None`` leave that file out, to fake an incomplete run)."""
+    ``summary=None`` leave that file out, to fake an incomplete run). The summary gets ``files``:
+    size and SHA-256 of each table and of the ``recordings`` (file names in ``run_dir``, e.g. run.rrd)."""
     run_dir = Path(run_dir)
     if summary is not None:
         _check_summary(summary)
@@ -73,8 +118,43 @@ def write_run(run_dir: Path, n_joints: int, *, history: pd.DataFrame | None, pop
     write_table(population, run_dir, schema.POPULATION, n_joints)
     write_table(archive, run_dir, schema.ARCHIVE, n_joints)
     if summary is not None:
+        names = [*TABLES[1:], *([TABLES[0]] if history is not None else []), *recordings]
+        summary = {**summary, "files": {n: file_record(run_dir / n) for n in sorted(set(names))
+                                        if (run_dir / n).is_file()}}
         write_json(summary, run_dir / SUMMARY)
     return run_dir
+
+
+def file_record(path: Path) -> dict[str, Any]:
+    """{"size": bytes, "sha256": hex} of a file (what summary.json records per result file)."""
+    h = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+            size += len(block)
+    return {"size": size, "sha256": h.hexdigest()}
+
+
+def verify_files(run_dir: Path, summary: dict[str, Any]) -> str | None:
+    """None if every file listed in ``summary["files"]`` has its recorded size and SHA-256, else the
+    first mismatch in words (a summary from before checksums were recorded lists none: None)."""
+    files = summary.get("files")
+    if files is None:
+        return None
+    if not isinstance(files, dict):
+        return "summary.json: 'files' is not an object"
+    for name, want in sorted(files.items()):
+        p = Path(run_dir) / name
+        try:
+            got = file_record(p)
+        except OSError as exc:
+            return f"{name}: {exc.strerror or exc.__class__.__name__}"
+        if not isinstance(want, dict) or got["size"] != want.get("size"):
+            return f"{name}: {got['size']} bytes, summary.json records {want.get('size') if isinstance(want, dict) else want}"
+        if got["sha256"] != want.get("sha256"):
+            return f"{name}: SHA-256 differs from summary.json"
+    return None
 
 
 def _check_summary(summary: dict[str, Any]) -> None:
@@ -95,7 +175,7 @@ def write_json(data: dict[str, Any], path: Path) -> Path:
 
 
 # keys that say where or how verbosely a run reports, not what it computes
-NON_RESULT_KEYS = ("output_root", "print_every", "tracking")
+NON_RESULT_KEYS = ("output_root", "print_every", "tracking", "max_jobs")
 
 
 def config_digest(cfg: dict[str, Any]) -> str:
@@ -116,7 +196,12 @@ def read_json(path: Path) -> Any:
 def read_table(run_dir: Path, table: str, n_joints: int | None = None) -> pd.DataFrame:
     """One of the run's tables, checked against the schema (``n_joints`` None: inferred from the
     objective columns). Raises ValueError naming what is missing, OSError if unreadable."""
-    df = pd.read_parquet(Path(run_dir) / table)
+    try:
+        df = pd.read_parquet(Path(run_dir) / table)
+    except FileNotFoundError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a cut or empty file: pyarrow's own error types
+        raise ValueError(f"{table}: unreadable ({exc.__class__.__name__}: {' '.join(str(exc).split())[:150]})") from exc
     if n_joints is None:
         n_joints = sum(1 for c in schema.objective_names(len(df.columns)) if c in df.columns)
         if n_joints == 0:
@@ -124,29 +209,105 @@ def read_table(run_dir: Path, table: str, n_joints: int | None = None) -> pd.Dat
     missing = [c for c in schema.columns(table, n_joints) if c not in df.columns]
     if missing:
         raise ValueError(f"{table}: missing columns {missing}")
+    _validate(df, table, n_joints)
     return df
 
 
+def _validate(df: pd.DataFrame, table: str, n_joints: int) -> None:
+    """ValueError unless ``df`` holds the schema's dtypes, finite numbers, IAE >= 0 and no duplicate
+    rows (history: one row per generation; a final population may hold clones, so it is exempt)."""
+    want = schema.columns(table, n_joints)
+    wrong = {c: str(df[c].dtype) for c, d in want.items() if str(df[c].dtype) != d}
+    if wrong:
+        raise ValueError(f"{table}: dtypes differ from the schema: " +
+                         ", ".join(f"{c} is {t}, not {want[c]}" for c, t in list(wrong.items())[:4]))
+    if len(df) == 0:
+        raise ValueError(f"{table}: no rows")
+    num = [c for c, d in want.items() if d == "float64"]
+    bad = [c for c in num if not np.isfinite(df[c].to_numpy()).all()]
+    if bad:
+        raise ValueError(f"{table}: non-finite values in {bad[:4]}")
+    iae = [c for c in want if c.startswith("iae")]
+    neg = [c for c in iae if (df[c].to_numpy() < 0).any()]
+    if neg:
+        raise ValueError(f"{table}: negative IAE in {neg[:4]} (an integrated absolute error is >= 0)")
+    if table == schema.HISTORY and df["generation"].duplicated().any():
+        raise ValueError(f"{table}: duplicate generations {sorted(set(df['generation'][df['generation'].duplicated()]))[:5]}")
+    if table == schema.ARCHIVE and df[list(want)].duplicated().any():
+        raise ValueError(f"{table}: {int(df[list(want)].duplicated().sum())} duplicate rows")
+
+
 def read_summary(run_dir: Path) -> dict | None:
-    """The run's summary if the run is complete (valid summary.json with status complete and its tables), else None."""
-    run_dir = Path(run_dir)
+    """The run's summary if the run is complete and verified (:func:`run_status`), else None."""
+    status, _, summary = _status(Path(run_dir))
+    return summary if status == "complete" else None
+
+
+def run_status(path: Path) -> tuple[str, str]:
+    """(status, reason) of a run folder: status is ``complete`` (summary says so and every file
+    matches its recorded size and SHA-256 and passes the schema), ``corrupt`` (summary says complete
+    but a file is missing, differs or fails the schema: the reason names it), ``failed`` (error.json,
+    no complete summary) or ``incomplete`` (running, killed, or not a run)."""
+    status, reason, _ = _status(Path(path))
+    return status, reason
+
+
+def _status(run_dir: Path) -> tuple[str, str, dict | None]:
     try:
         summary = read_json(run_dir / SUMMARY)
-    except (OSError, ValueError):
-        return None
+    except FileNotFoundError:
+        summary = None
+    except (OSError, ValueError) as exc:
+        return "corrupt", f"{SUMMARY} unreadable ({exc.__class__.__name__})", None
     if not isinstance(summary, dict) or summary.get("status") != "complete":
-        return None
-    if not all((run_dir / t).is_file() for t in TABLES):
-        return None
-    return summary
+        if (run_dir / ERROR).is_file():
+            try:
+                err = read_json(run_dir / ERROR)
+                msg = f"{err.get('type')}: {' '.join(str(err.get('message', '')).split())}"[:200]
+            except (OSError, ValueError, AttributeError):
+                msg = f"{ERROR} unreadable"
+            return "failed", msg, None
+        if summary is None:
+            return "incomplete", f"no {SUMMARY} (running, killed or not a run)", None
+        return "incomplete", f"{SUMMARY} status is {summary.get('status')!r}" if isinstance(summary, dict) \
+            else f"{SUMMARY} is not an object", None
+    mismatch = verify_files(run_dir, summary)
+    if mismatch:
+        return "corrupt", mismatch, None
+    n_obj = summary.get("n_obj")
+    for table in TABLES:
+        if not (run_dir / table).is_file():
+            if table == schema.HISTORY and "files" in summary:   # written without history (synthetic runs)
+                continue
+            return "corrupt", f"{table}: missing", None
+        try:
+            read_table(run_dir, table, int(n_obj) if isinstance(n_obj, int) else None)
+        except ValueError as exc:   # the schema's checks: the message names the table
+            return "corrupt", " ".join(str(exc).split())[:200], None
+        except Exception as exc:  # noqa: BLE001 - pyarrow raises its own types for a cut file
+            return "corrupt", f"{table}: unreadable ({exc.__class__.__name__}: {' '.join(str(exc).split())[:150]})", None
+    return "complete", "", summary
 
 
 def clear_partial(run_dir: Path) -> None:
-    """Remove what an interrupted attempt left (tables, recording, temp files, error) before a fresh start."""
+    """Before a fresh attempt in a run folder the run owns: remove dead writers' temporary files
+    (:func:`remove_stale_tmp`) and the previous attempt's summary.json / error.json, so the folder
+    does not look complete or failed while it runs. Tables and the recording are replaced atomically
+    when rewritten; nothing else is ever deleted."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         return
-    for p in run_dir.iterdir():
-        if p.is_file() and (p.name in TABLES or p.name in (SUMMARY, ERROR) or p.suffix in (".rrd", ".tmp")
-                            or p.name.startswith(".")):
-            p.unlink()
+    remove_stale_tmp(run_dir)
+    for name in (SUMMARY, ERROR):
+        (run_dir / name).unlink(missing_ok=True)
+
+
+def is_disk_full(exc: BaseException) -> bool:
+    """True if ``exc`` (or one it was raised from) is ENOSPC / EDQUOT."""
+    while exc is not None:
+        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            return True
+        if "No space left on device" in str(exc):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False

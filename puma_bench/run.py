@@ -139,5 +139,6 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
         **(extra or {}),
     }
     results.write_run(run_dir, scenario.n_joints, history=observer.history(), population=pop, archive=arc,
-                      summary=summary)
+                      summary=summary, recordings=tuple(Path(tr.path).name for tr in trackers
+                                                        if getattr(tr, "path", None) is not None))
     return summary
