@@ -70,7 +70,7 @@ def _configs_to_check(overrides: list[str]):
     parser = OverridesParser.create()
     parsed = parser.parse_overrides(overrides)
     fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
-    sweeps = {o.get_key_element(): list(o.sweep_string_iterator()) for o in parsed if o.is_sweep_override()}
+    sweeps = {o.get_key_element(): _sweep_values(o) for o in parsed if o.is_sweep_override()}
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         base = fixed + [f"{k}={v[0]}" for k, v in sweeps.items()]
         cfg = compose("config", overrides=base, return_hydra_config=True)
@@ -104,6 +104,18 @@ def _configs_to_check(overrides: list[str]):
                     yield with_values(composed, ["seed"], [seed])
 
 
+def _sweep_values(override) -> list[str]:
+    """The values of a sweep override to validate. A seed range is checked at its two ends only: a
+    seed's validity is its range, so ``seed=0..1000000`` costs two checks, not a million (O(1))."""
+    from hydra.core.override_parser.types import RangeSweep
+
+    value = override.value()
+    if override.get_key_element() == "seed" and isinstance(value, RangeSweep) and value.step == 1 \
+            and isinstance(value.start, int) and isinstance(value.stop, int) and value.stop > value.start + 1:
+        return [str(value.start), str(value.stop - 1)]
+    return list(override.sweep_string_iterator())
+
+
 def _is_group(key: str) -> bool:
     """A config group of the app (``operators``, ``robot``, ``experiment``, ...), or one of Hydra's."""
     key = key.lstrip("+~").split("@")[0]
@@ -126,11 +138,28 @@ def check_overrides(overrides: list[str]) -> bool:
 
 
 def _task(cfg: DictConfig) -> float | None:
+    from .folders import FolderError, FolderLock
+    from .lifecycle import die_with_parent
+
+    hc = HydraConfig.get()
+    if "joblib" in str(hc.launcher.get("_target_", "")):
+        die_with_parent()   # a local worker; a Slurm job outlives the submitting process by design
+    run_dir = Path(hc.runtime.output_dir)
+    try:
+        lock = FolderLock(run_dir, "run").acquire()
+    except FolderError as err:
+        print(f"puma_bench: error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+    try:
+        return _locked_task(cfg, hc, run_dir)
+    finally:
+        lock.release()
+
+
+def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
     from . import results
     from .run import execute
 
-    hc = HydraConfig.get()
-    run_dir = Path(hc.runtime.output_dir)
     plain = to_plain(cfg)
     digest = results.config_digest(plain)
     done = results.read_summary(run_dir)
@@ -156,8 +185,14 @@ def _task(cfg: DictConfig) -> float | None:
         summary = execute(plain, run_dir, trackers=trackers, config_yaml=OmegaConf.to_yaml(cfg), command=command,
                           extra={"config_digest": digest})
     except BaseException as err:
-        results.write_json({"type": type(err).__name__, "message": str(err),
-                            "traceback": traceback.format_exc()}, run_dir / results.ERROR)
+        try:
+            results.write_json({"type": type(err).__name__, "message": str(err),
+                                "traceback": traceback.format_exc()}, run_dir / results.ERROR)
+        except OSError:
+            pass   # e.g. the disk is full: the one line below still says why
+        if results.is_disk_full(err):
+            print(f"puma_bench: error: No space left on device: {run_dir}", file=sys.stderr)
+            raise SystemExit(1) from None
         raise
     extra = ""
     if plain["experiment_name"] == "paper":
@@ -170,14 +205,27 @@ def _task(cfg: DictConfig) -> float | None:
 _app = hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="config")(_task)
 
 
+_HELD = []   # the sweep folder's lock, held until the process exits
+
+
 def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
+    yes = "--yes" in args
+    args = [a for a in args if a != "--yes"]
     try:
         inspect_only = bool(_NO_VALIDATION & set(args))
         args = rewrite_ranges(args, multirun=not inspect_only)
         if not inspect_only:
             if check_overrides([a for a in args if not a.startswith("-")]) and not _MULTIRUN & set(args):
                 args.insert(0, "--multirun")  # e.g. experiment=compare sweeps both operator families
+            from .preflight import claim
+
+            extra, lock = claim([a for a in args if not a.startswith("-")], bool(_MULTIRUN & set(args)), yes)
+            args += extra
+            _HELD.append(lock)
+            from .lifecycle import mark_parent
+
+            mark_parent()   # workers of this call exit if this process dies (puma_bench.lifecycle)
     except (UsageError, ConfigError, HydraException, OmegaConfBaseException) as err:
         # ours name the key; Hydra's name the unknown group option / key or the parse error
         print(f"puma_bench: error: {' '.join(str(err).split())}", file=sys.stderr)
