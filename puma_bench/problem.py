@@ -22,7 +22,15 @@ EVALUATORS = ("numba", "pinocchio")
 
 def check_gains(X, scenario: Scenario, allow_out_of_bounds: bool = False) -> np.ndarray:
     """Validate a batch of gains and return it as a float (N, 2n) array; raise ValueError otherwise."""
-    X = np.asarray(X, dtype=float)
+    try:
+        raw = np.asarray(X)
+    except ValueError:   # numpy's own message for a ragged list is about "inhomogeneous shape"
+        raw = np.asarray(X, dtype=object)
+    if raw.dtype.kind not in "iuf":   # bool, complex, strings, ragged/object lists: not gains
+        what = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "strings", "O": "a ragged or mixed sequence"}
+        raise ValueError(f"gains must be a rectangular array of real numbers (N, {scenario.n_var}), "
+                         f"got {what.get(raw.dtype.kind, raw.dtype)}")
+    X = raw.astype(float)
     if X.ndim == 1:
         X = X[None, :]
     n_var = scenario.n_var
@@ -49,6 +57,13 @@ def check_gains(X, scenario: Scenario, allow_out_of_bounds: bool = False) -> np.
     return X
 
 
+def check_threads(num_threads) -> int:
+    """``num_threads`` as an int >= 1 (threads of one evaluation batch); ValueError otherwise."""
+    if isinstance(num_threads, (bool, np.bool_)) or not isinstance(num_threads, (int, np.integer)) or num_threads < 1:
+        raise ValueError(f"num_threads must be an integer >= 1, got {num_threads!r}")
+    return int(num_threads)
+
+
 def box_text(scenario: Scenario) -> str:
     """The search box in words: ``kp in [0, 2490], kd in [0, 99.9]`` (or ``[0, 100]`` if all gains share it)."""
     lo, hi, n = scenario.gain_lower, scenario.gain_upper, scenario.n_joints
@@ -63,6 +78,7 @@ def simulate(X, scenario="realistic", *, evaluator: str = "numba", record: bool 
              num_threads: int = 1, allow_out_of_bounds: bool = False, robot: str = "puma560") -> SimResult:
     """Run the closed loop for a batch of gains (validated) and return the full :class:`SimResult`."""
     sc = load_scenario(scenario, robot=robot)
+    check_threads(num_threads)
     X = check_gains(X, sc, allow_out_of_bounds)
     if evaluator not in EVALUATORS:
         raise ValueError(f"unknown evaluator {evaluator!r}; allowed: {', '.join(EVALUATORS)}")
@@ -155,6 +171,7 @@ def batch_problem(scenario="realistic", *, evaluator: str = "numba", num_threads
                   robot: str = "puma560") -> BatchProblem:
     """The tuning problem as back ends see it: batched evaluate, bounds, n_obj (no MOEA library here)."""
     sc = load_scenario(scenario, robot=robot)
+    check_threads(num_threads)
     if evaluator not in EVALUATORS:
         raise ValueError(f"unknown evaluator {evaluator!r}; allowed: {', '.join(EVALUATORS)}")
 
