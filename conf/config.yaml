@@ -26,6 +26,7 @@ num_threads: 1             # threads of the evaluator per run (runs in parallel 
 output_root: experiments   # where sweeps and runs are written (relative to the working directory)
 archive_mc_samples: 32768  # Monte Carlo points of the archive-HV estimate (s.e. <= 0.5/sqrt(n) = 0.003)
 print_every: 1             # console line every k generations (0 = final line only)
+max_jobs: 1000             # a sweep of more jobs than this runs only with --yes
 
 hydra:
   help:

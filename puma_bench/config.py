@@ -9,11 +9,51 @@ class ConfigError(ValueError):
     """A config value out of range; the message names the key and what is allowed."""
 
 
-def _int(cfg: Mapping, key: str, lo: int) -> int:
+SEED_MAX = 2**32 - 1   # the back ends' generators take 32-bit seeds; a larger one cannot be recorded as given
+
+
+def _int(cfg: Mapping, key: str, lo: int, hi: int | None = None) -> int:
     value = cfg.get(key)
-    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
-        raise ConfigError(f"{key} must be an integer >= {lo}, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, int) or value < lo or (hi is not None and value > hi):
+        allowed = f"in [{lo}, {hi}]" if hi is not None else f">= {lo}"
+        raise ConfigError(f"{key} must be an integer {allowed}, got {value!r}")
     return value
+
+
+def known_keys() -> set[str]:
+    """Top-level keys a run config may hold: conf/config.yaml's, its groups', the experiments'."""
+    import yaml
+
+    from .paths import conf_dir
+
+    root = conf_dir()
+    keys = {p.name for p in root.iterdir() if p.is_dir() and not p.name.startswith("_")}
+    for f in [root / "config.yaml", *sorted((root / "experiment").glob("*.yaml"))]:
+        keys |= set(yaml.safe_load(f.read_text()) or {})
+    return keys - {"defaults"}
+
+
+def check_keys(cfg: Mapping[str, Any]) -> None:
+    """ConfigError for a top-level key nothing reads (added with ``+``), with a "did you mean"."""
+    import difflib
+
+    known = known_keys()
+    for key in cfg:
+        if key not in known and key != "hydra":
+            close = difflib.get_close_matches(str(key), sorted(known), n=1)
+            hint = f"; did you mean {close[0]}?" if close else f"; known keys: {', '.join(sorted(known))}"
+            raise ConfigError(f"unknown key {key!r} (added with +): nothing reads it{hint}")
+
+
+def check_paths(cfg: Mapping[str, Any]) -> None:
+    """output_root is a non-empty path; experiment_name one folder name, so runs stay inside it."""
+    root = cfg.get("output_root")
+    if not isinstance(root, str) or not root.strip():
+        raise ConfigError(f"output_root must be a non-empty folder path, got {root!r}")
+    name = cfg.get("experiment_name")
+    if not isinstance(name, str) or not name or name in (".", "..") or "/" in name or "\\" in name \
+            or name != name.strip():
+        raise ConfigError(f"experiment_name must be one folder name (letters, digits, _ - .; no / or ..), got {name!r}")
 
 
 def validate(cfg: Mapping[str, Any]) -> None:
@@ -25,7 +65,10 @@ def validate(cfg: Mapping[str, Any]) -> None:
     from .problem import EVALUATORS, batch_problem
     from .scenario import load_scenario
 
-    _int(cfg, "seed", 0)
+    check_keys(cfg)
+    check_paths(cfg)
+    _int(cfg, "seed", 0, SEED_MAX)
+    _int(cfg, "max_jobs", 1)
     _int(cfg, "pop_size", 2)
     _int(cfg, "n_gen", 1)
     _int(cfg, "num_threads", 1)
