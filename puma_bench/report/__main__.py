@@ -37,6 +37,19 @@ def main(argv=None) -> int:
     for p in a.paths:
         if not p.exists():
             ap.error(f"no such folder: {p}")
+    from .loading import find_run_dirs
+
+    if not find_run_dirs(a.paths):
+        print(f"puma_bench.report: error: no run folders (summary.json, error.json or .hydra/) under "
+              f"{', '.join(map(str, a.paths))}", file=sys.stderr)
+        return 2
+    if a.out is not None:
+        anc = next((q for q in [a.out.absolute(), *a.out.absolute().parents] if q.exists()), None)
+        if anc is not None and (anc == a.out.absolute() and anc.is_dir() or anc != a.out.absolute() and not anc.is_dir()):
+            print(f"puma_bench.report: error: --out {a.out}: {anc} is "
+                  f"{'a folder' if anc.is_dir() else 'a file, not a folder'}; give a markdown file path",
+                  file=sys.stderr)
+            return 2
     command = "python -m puma_bench.report " + " ".join(shlex.quote(x) for x in argv)
     out = build_report(a.paths, a.out, compare=tuple(x for x in a.compare.split(",") if x), baseline=baseline,
                        hv_method=a.hv_method, exact_max=a.exact_max, mc_samples=a.mc_samples, mc_seed=a.mc_seed,

@@ -133,6 +133,9 @@ def load_run(d: Path) -> Run | Skipped:
         return Skipped(d, "summary.json is not an object", err)
     if summary.get("status") != "complete":
         return Skipped(d, f"status is {summary.get('status')!r}, not 'complete'", err)
+    status, why = results.run_status(d)   # sizes + SHA-256 of summary.json's files, tables against the schema
+    if status != "complete":
+        return Skipped(d, f"corrupt: {why}" if status == "corrupt" else why, err)
     try:
         n_obj = summary.get("n_obj")
         n_obj = int(n_obj) if n_obj is not None else None

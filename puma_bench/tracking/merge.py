@@ -124,9 +124,13 @@ def write_comparison(runs: list[Path], out: Path, sweep_dir: Path) -> Path:
 def merge_sweep(sweep_dir: Path | str, out: Path | str | None = None, *, name: str = DEFAULTS["file"]) -> Path:
     """Merge every ``run.rrd`` under ``sweep_dir`` into ``out`` (default ``<sweep_dir>/sweep.rrd``).
 
-    Raises FileNotFoundError if there is no run recording, RuntimeError if the CLI fails or a
-    recording id is missing from the result. Returns the output path.
+    Raises FileNotFoundError if there is no run recording, RuntimeError if a run is corrupt (its files
+    differ from its summary.json's checksums, or a recording is cut), the CLI fails or a recording id
+    is missing from the result. Returns the output path.
     """
+    from .. import results
+    from .rerun_tracker import verify_recording
+
     disable_analytics()
     sweep_dir = Path(sweep_dir)
     if not sweep_dir.is_dir():
@@ -135,10 +139,23 @@ def merge_sweep(sweep_dir: Path | str, out: Path | str | None = None, *, name: s
     runs = find_runs(sweep_dir, name, exclude=out)
     if not runs:
         raise FileNotFoundError(f"no {name} under {sweep_dir}")
+    bad = []
+    for run in runs:
+        status, reason = results.run_status(run.parent)
+        if status == "corrupt":
+            bad.append(f"{run.parent.name}: {reason}")
+        elif status != "complete":   # a failed run's recording is kept, but only if it reads to its end
+            try:
+                verify_recording(run)
+            except (OSError, RuntimeError) as exc:
+                bad.append(f"{run.parent.name}: {name}: {' '.join(str(exc).split())[:200]}")
+    if bad:
+        raise RuntimeError(f"corrupt run(s), not merged (re-run the sweep to recompute them): {'; '.join(bad)}")
     expected = {rid for run in runs for rid in recording_ids(run)}
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    comparison = out.with_name(f".{out.name}.{os.getpid()}.comparison.tmp")
+    results.remove_stale_tmp(out.parent)   # a killed merge's leftovers (dead pid, our pattern only)
+    tmp = results.tmp_path(out)
+    comparison = results.tmp_path(out.with_name(f"{out.name}.comparison"))
     try:
         write_comparison(runs, comparison, sweep_dir)
         expected |= set(recording_ids(comparison))

@@ -143,6 +143,36 @@ def check_settings(settings: Mapping | None, n_obj: int | None = None) -> dict[s
     return out
 
 
+def verify_recording(path: Path | str, recording_id: str | None = None) -> None:
+    """Raise unless ``path`` is a complete .rrd (read to its end without a warning) holding
+    ``recording_id``: OSError ENOSPC when the file system is full (the rerun sink only logs its write
+    errors), RuntimeError otherwise."""
+    import errno
+
+    from rerun.chunk import RrdReader
+
+    path = Path(path)
+    problem = None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            ids = [r.recording_id for r in RrdReader(path).recordings()]
+        if recording_id is not None and recording_id not in ids:
+            problem = f"recording {recording_id} missing"
+    except Exception as exc:  # noqa: BLE001 - the reader's errors and warnings both mean "cut"
+        problem = f"{exc.__class__.__name__}: {' '.join(str(exc).split())[:200]}"
+    if problem is None:
+        return
+    try:
+        st = os.statvfs(path.parent)
+        full = st.f_bavail * st.f_frsize < (1 << 20)
+    except OSError:
+        full = False
+    if full:
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+    raise RuntimeError(f"{path}: incomplete recording ({problem})")
+
+
 def recording_id_for(run_dir: Path | str, seed: int) -> str:
     """The recording id of a run: a UUID derived from the resolved run folder and the seed."""
     return str(uuid.uuid5(_ID_NAMESPACE, f"{Path(run_dir).resolve()}|{int(seed)}"))
@@ -267,7 +297,9 @@ class RerunTracker:
         run_dir = Path(meta.run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)
         self.path = run_dir / s["file"]
-        self.tmp_path = run_dir / f".{s['file']}.{os.getpid()}.tmp"
+        from ..results import tmp_path
+
+        self.tmp_path = tmp_path(self.path)   # a name only this process makes (never a user's file)
         self.recording_id = recording_id_for(run_dir, meta.seed) if s["deterministic_id"] else str(uuid.uuid4())
         self._n_obj = len(meta.objective_names)
         self._n_joints = len(meta.variable_names) // 2 or self._n_obj  # gains are [kp.., kd..]
@@ -576,6 +608,11 @@ class RerunTracker:
             st.flush()
             st.disconnect()  # finalises the file sink (footer) and closes it
             del st
+        try:
+            verify_recording(self.tmp_path, self.recording_id)
+        except BaseException:
+            self.tmp_path.unlink(missing_ok=True)   # our own temp file: never renamed to run.rrd half-written
+            raise
         os.replace(self.tmp_path, self.path)
 
     def __enter__(self) -> "RerunTracker":

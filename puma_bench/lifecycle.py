@@ -1,0 +1,54 @@
+"""A worker process dies with the process that started the call (no orphans after ``kill -9``).
+
+joblib's loky workers outlive a parent killed by SIGKILL (nothing tells them), and so do their
+resource trackers while a worker holds their pipe. :func:`die_with_parent` arms, in a worker only,
+a watchdog thread that exits the worker when its parent changes (a dead parent's children are
+re-parented at once, even while the parent is an unreaped zombie) or the app's main process is gone.
+Not the kernel's PR_SET_PDEATHSIG: it fires when the spawning *thread* ends, which loky's manager
+thread may do while the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+
+#: pid of the process that ran ``python -m puma_bench`` (inherited by every worker it spawns)
+ENV = "PUMA_BENCH_PARENT_PID"
+_armed = False
+
+
+def mark_parent() -> None:
+    """Called once by the app's main process, before any worker exists."""
+    os.environ.setdefault(ENV, str(os.getpid()))
+
+
+def _parent_gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return False
+
+
+def die_with_parent(poll: float = 0.5) -> bool:
+    """In a worker (a process other than the app's main one): exit when the main process dies.
+    Returns True if armed (idempotent; a no-op in the main process, where nohup must keep working)."""
+    global _armed
+    root = os.environ.get(ENV)
+    if _armed or root is None or int(root) == os.getpid():
+        return False
+    root_pid, ppid = int(root), os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll)
+            if os.getppid() != ppid or _parent_gone(root_pid):
+                os._exit(70)   # nothing left to report to; exit at once, without joining threads
+
+    threading.Thread(target=watch, name="puma_bench-parent-watch", daemon=True).start()
+    _armed = True
+    return True
