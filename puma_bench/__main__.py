@@ -168,6 +168,8 @@ def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
         return done["final_hv"]
     if done is not None:
         print(f"recomputing {run_dir}: its summary.json was made with a different config")
+    elif (status := results.run_status(run_dir))[0] == "corrupt":
+        print(f"recomputing {run_dir}: corrupt ({status[1]})")
     if plain["evaluator"] == "numba":
         from . import kernel
 

@@ -140,19 +140,18 @@ def test_degenerate_objective_is_reported_and_left_out(tmp_path):
     assert "degenerate: left out" in text and "Degenerate objectives: iae3" in text
 
 
-def test_non_finite_rows_are_filtered_and_counted(tmp_path):
+def test_non_finite_rows_make_a_run_corrupt(tmp_path):
+    # the run never writes NaN or inf (the schema forbids them), so a table holding one was damaged:
+    # the run is listed as corrupt with the reason, never filtered and used (issue 15)
     bad = np.vstack([A2, [[np.nan, 1.0], [np.inf, 0.5]]])
     write_run(tmp_path / "a", archive_F=bad, population_F=bad, found_at=[10, 20, 30, 31, 32], pop_size=5,
               n_gen=9, n_evals=50, diverged=[False, False, False, False, True])
+    write_run(tmp_path / "b", archive_F=A2, population_F=A2, found_at=[10, 20, 30], pop_size=3, n_gen=9)
     run = load_run(tmp_path / "a")
-    assert isinstance(run, Run)
-    assert run.counts["archive_nonfinite"] == 2 and run.counts["population_nonfinite"] == 2
-    assert np.isfinite(run.archive_F).all() and len(run.archive_F) == 3
-    sec = _section([run])
-    assert sec.results[0].hv_archive == pytest.approx(HV_A)
+    assert not isinstance(run, Run) and run.reason.startswith("corrupt: ") and "non-finite" in run.reason
     text = build_report([tmp_path], tmp_path / "r.md", simulate=False).read_text()
-    assert "2 non-finite archive rows" in text
-    assert "nan" not in text.lower().replace("nanosecond", "") and "inf " not in text
+    assert "corrupt: " in text and "non-finite" in text
+    assert "nan" not in text.lower().replace("nanosecond", "").replace("non-finite", "") and "inf " not in text
 
 
 # ------------------------------------------------------------------------------------------ statistics
