@@ -220,8 +220,9 @@ def test_4_full_disk_leaves_no_partial_file_and_says_why_in_one_line(tmp_path):
                 break
             sums = {r: tree(r) for r in runs_below(disk)}
         assert failed is not None, "3 MB never filled up"
-        line = failed.stderr.strip().splitlines()[-1]
-        assert line.startswith("puma_bench: error: No space left on device: "), failed.stderr[-3000:]
+        # ours is one line; rerun's own (Rust) logger may add its ERROR/WARN lines about the same write
+        ours = [x for x in failed.stderr.splitlines() if "re_" not in x and "rerun" not in x.lower()]
+        assert ours == [f"puma_bench: error: No space left on device: {ours[0].rsplit(': ', 1)[-1]}"], failed.stderr
         assert "Traceback" not in failed.stderr and failed.returncode == 1
         for run, files in sums.items():          # earlier runs intact, bit for bit
             assert tree(run) == files and run_status(run) == ("complete", "")

@@ -605,14 +605,20 @@ class RerunTracker:
                     f"{self._last_gen}.", media_type=rr.MediaType.MARKDOWN), static=True)
         finally:
             self._stream = None
-            st.flush()
-            st.disconnect()  # finalises the file sink (footer) and closes it
+            sink_error = None
+            try:   # a failed write (disk full) surfaces here as "File-writer thread shut down prematurely"
+                st.flush()
+                st.disconnect()  # finalises the file sink (footer) and closes it
+            except Exception as exc:  # noqa: BLE001 - the verification below says what went wrong
+                sink_error = exc
             del st
         try:
             verify_recording(self.tmp_path, self.recording_id)
-        except BaseException:
+            if sink_error is not None:
+                raise RuntimeError(f"{self.tmp_path}: the recording's writer failed ({sink_error})")
+        except BaseException as exc:
             self.tmp_path.unlink(missing_ok=True)   # our own temp file: never renamed to run.rrd half-written
-            raise
+            raise exc from sink_error
         os.replace(self.tmp_path, self.path)
 
     def __enter__(self) -> "RerunTracker":
