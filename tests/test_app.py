@@ -150,6 +150,7 @@ def test_failed_run_leaves_error_file_and_others_intact(tmp_path):
     sweep = tmp_path / "s"
     blocked = sweep / "1_experiment=smoke,seed=1,tracking=none" / "summary.json"
     blocked.mkdir(parents=True)
+    (sweep / "multirun.yaml").write_text("")   # a sweep folder (a foreign non-empty one is refused up front)
     proc = run_app([*SMOKE, "seed=0..2", f"hydra.sweep.dir={sweep}"], tmp_path, check=False)
     assert proc.returncode != 0
     runs = sorted(p for p in sweep.iterdir() if p.is_dir())
