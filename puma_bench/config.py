@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from typing import Any, Mapping
 
 
@@ -20,7 +21,8 @@ def _int(cfg: Mapping, key: str, lo: int, hi: int | None = None) -> int:
     return value
 
 
-def known_keys() -> set[str]:
+@functools.cache
+def known_keys() -> frozenset[str]:
     """Top-level keys a run config may hold: conf/config.yaml's, its groups', the experiments'."""
     import yaml
 
@@ -30,7 +32,7 @@ def known_keys() -> set[str]:
     keys = {p.name for p in root.iterdir() if p.is_dir() and not p.name.startswith("_")}
     for f in [root / "config.yaml", *sorted((root / "experiment").glob("*.yaml"))]:
         keys |= set(yaml.safe_load(f.read_text()) or {})
-    return keys - {"defaults"}
+    return frozenset(keys - {"defaults"})
 
 
 def check_keys(cfg: Mapping[str, Any]) -> None:

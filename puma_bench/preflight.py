@@ -44,6 +44,16 @@ def count_jobs(overrides: list[str], params: dict | None) -> int:
     return math.prod(sizes.values()) if sizes else 1
 
 
+def _first(override) -> str:
+    """A sweep's first value, without expanding a range (Hydra's iterator builds the whole list)."""
+    from hydra.core.override_parser.types import RangeSweep
+
+    value = override.value()
+    if isinstance(value, RangeSweep) and not value.shuffle:
+        return str(value.start)
+    return next(iter(override.sweep_string_iterator()))
+
+
 def _base(overrides: list[str]):
     """The composed config (with Hydra's) of the call's fixed values and each sweep's first value."""
     from hydra import compose, initialize_config_dir
@@ -53,7 +63,7 @@ def _base(overrides: list[str]):
 
     parsed = OverridesParser.create().parse_overrides(overrides)
     base = [o.input_line for o in parsed if not o.is_sweep_override()]
-    base += [f"{o.get_key_element()}={next(iter(o.sweep_string_iterator()))}" for o in parsed if o.is_sweep_override()]
+    base += [f"{o.get_key_element()}={_first(o)}" for o in parsed if o.is_sweep_override()]
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         return compose("config", overrides=base, return_hydra_config=True)
 
