@@ -98,7 +98,7 @@ def _configs_to_check(overrides: list[str]):
     parser = OverridesParser.create()
     parsed = parser.parse_overrides(overrides)
     fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
-    sweeps = {o.get_key_element(): list(o.sweep_string_iterator()) for o in parsed if o.is_sweep_override()}
+    sweeps = {o.get_key_element(): _sweep_values(o) for o in parsed if o.is_sweep_override()}
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         base = fixed + [f"{k}={v[0]}" for k, v in sweeps.items()]
         cfg = compose("config", overrides=base, return_hydra_config=True)
@@ -132,6 +132,18 @@ def _configs_to_check(overrides: list[str]):
                     yield with_values(composed, ["seed"], [seed])
 
 
+def _sweep_values(override) -> list[str]:
+    """The values of a sweep override to validate. A seed range is checked at its two ends only: a
+    seed's validity is its range, so ``seed=0..1000000`` costs two checks, not a million (O(1))."""
+    from hydra.core.override_parser.types import RangeSweep
+
+    value = override.value()
+    if override.get_key_element() == "seed" and isinstance(value, RangeSweep) and value.step == 1 \
+            and isinstance(value.start, int) and isinstance(value.stop, int) and value.stop > value.start + 1:
+        return [str(value.start), str(value.stop - 1)]
+    return list(override.sweep_string_iterator())
+
+
 def _is_group(key: str) -> bool:
     """A config group of the app (``operators``, ``robot``, ``experiment``, ...), or one of Hydra's."""
     key = key.lstrip("+~").split("@")[0]
@@ -154,14 +166,31 @@ def check_overrides(overrides: list[str]) -> bool:
 
 
 def _task(cfg: DictConfig) -> float | None:
+    from .folders import FolderError, FolderLock
+    from .lifecycle import die_with_parent
+
+    hc = HydraConfig.get()
+    if "joblib" in str(hc.launcher.get("_target_", "")):
+        die_with_parent()   # a local worker; a Slurm job outlives the submitting process by design
+    run_dir = Path(hc.runtime.output_dir)
+    try:
+        lock = FolderLock(run_dir, "run").acquire()
+    except FolderError as err:
+        print(f"puma_bench: error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+    try:
+        return _locked_task(cfg, hc, run_dir)
+    finally:
+        lock.release()
+
+
+def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
     from hydra.types import RunMode
 
     from . import results
     from .console import job_say, shown
     from .run import execute
 
-    hc = HydraConfig.get()
-    run_dir = Path(hc.runtime.output_dir)
     # in a sweep every line of the job says which job it is, [3], whichever launcher interleaves them
     say = job_say(hc.job.num if hc.mode == RunMode.MULTIRUN else None)
     plain = to_plain(cfg)
@@ -172,6 +201,8 @@ def _task(cfg: DictConfig) -> float | None:
         return done["final_hv"]
     if done is not None:
         say(f"recomputing {shown(run_dir)}: its summary.json was made with a different config")
+    elif (status := results.run_status(run_dir))[0] == "corrupt":
+        say(f"recomputing {shown(run_dir)}: corrupt ({status[1]})")
     if plain["evaluator"] == "numba":
         from . import kernel
 
@@ -189,8 +220,14 @@ def _task(cfg: DictConfig) -> float | None:
         summary = execute(plain, run_dir, trackers=trackers, config_yaml=OmegaConf.to_yaml(cfg), command=command,
                           extra={"config_digest": digest}, say=say)
     except BaseException as err:
-        results.write_json({"type": type(err).__name__, "message": str(err),
-                            "traceback": traceback.format_exc()}, run_dir / results.ERROR)
+        try:
+            results.write_json({"type": type(err).__name__, "message": str(err),
+                                "traceback": traceback.format_exc()}, run_dir / results.ERROR)
+        except OSError:
+            pass   # e.g. the disk is full: the one line below still says why
+        if results.is_disk_full(err):
+            print(f"puma_bench: error: No space left on device: {run_dir}", file=sys.stderr)
+            raise SystemExit(1) from None
         raise
     extra = ""
     if plain["experiment_name"] == "paper":
@@ -203,9 +240,14 @@ def _task(cfg: DictConfig) -> float | None:
 _app = hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="config")(_task)
 
 
+_HELD = []   # the sweep folder's lock, held until the process exits
+
+
 def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     _register_backend_configs()  # installed back ends' conf/backend/<name>.yaml (docs/backend.md)
+    yes = "--yes" in args
+    args = [a for a in args if a != "--yes"]
     try:
         inspect_only = bool(_NO_VALIDATION & set(args))
         args = rewrite_ranges(args, multirun=not inspect_only)
@@ -226,6 +268,14 @@ def main(argv: list[str] | None = None) -> None:
                 step.done = "configs valid"
             if (sweeps_itself or is_sweep(overrides)) and not _MULTIRUN & set(args):
                 args.insert(0, "--multirun")  # a comma list, or an experiment that sweeps (compare)
+            from .preflight import claim
+
+            extra, lock = claim(overrides, bool(_MULTIRUN & set(args)), yes)
+            args += extra
+            _HELD.append(lock)
+            from .lifecycle import mark_parent
+
+            mark_parent()   # workers of this call exit if this process dies (puma_bench.lifecycle)
     except (UsageError, ConfigError, HydraException, OmegaConfBaseException) as err:
         # ours name the key; Hydra's name the unknown group option / key or the parse error
         print(f"puma_bench: error: {' '.join(str(err).split())}", file=sys.stderr)

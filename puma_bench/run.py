@@ -156,5 +156,6 @@ def write_run(run_dir: Path, scenario: Scenario, robot: str, res: RunResult, obs
         **fields,
     }
     results.write_run(run_dir, scenario.n_joints, history=observer.history(), population=pop, archive=arc,
-                      summary=summary)
+                      summary=summary, recordings=tuple(Path(tr.path).name for tr in trackers
+                                                        if getattr(tr, "path", None) is not None))
     return summary
