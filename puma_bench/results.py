@@ -253,12 +253,13 @@ def run_status(path: Path) -> tuple[str, str]:
 
 
 def _status(run_dir: Path) -> tuple[str, str, dict | None]:
+    unreadable = None
     try:
         summary = read_json(run_dir / SUMMARY)
     except FileNotFoundError:
         summary = None
     except (OSError, ValueError) as exc:
-        return "corrupt", f"{SUMMARY} unreadable ({exc.__class__.__name__})", None
+        summary, unreadable = None, f"{SUMMARY} unreadable ({exc.__class__.__name__})"
     if not isinstance(summary, dict) or summary.get("status") != "complete":
         if (run_dir / ERROR).is_file():
             try:
@@ -266,7 +267,9 @@ def _status(run_dir: Path) -> tuple[str, str, dict | None]:
                 msg = f"{err.get('type')}: {' '.join(str(err.get('message', '')).split())}"[:200]
             except (OSError, ValueError, AttributeError):
                 msg = f"{ERROR} unreadable"
-            return "failed", msg, None
+            return "failed", msg, None   # a run that failed says so, whatever it left half-written
+        if unreadable:
+            return "corrupt", unreadable, None
         if summary is None:
             return "incomplete", f"no {SUMMARY} (running, killed or not a run)", None
         return "incomplete", f"{SUMMARY} status is {summary.get('status')!r}" if isinstance(summary, dict) \

@@ -125,17 +125,19 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
               "operators": meta.operators, "backend": backend.name, "evaluator": cfg["evaluator"],
               "pop_size": spec.pop_size, "n_gen": spec.n_gen, "tracking_time": tracking_time, "command": command,
               **(extra or {})}
-    return write_run(run_dir, scenario, robot, res, observer, fields)
+    recordings = tuple(Path(tr.path).name for tr in trackers if getattr(tr, "path", None) is not None)
+    return write_run(run_dir, scenario, robot, res, observer, fields, recordings)
 
 
 def write_run(run_dir: Path, scenario: Scenario, robot: str, res: RunResult, observer: RunObserver,
-              fields: Mapping[str, Any]) -> dict[str, Any]:
+              fields: Mapping[str, Any], recordings: tuple[str, ...] = ()) -> dict[str, Any]:
     """Write a finished run's tables, then (last, so that its presence means complete) summary.json.
 
     The one writer of run folders: the app's runs and :class:`puma_bench.tuning.RunRecorder`'s (an
     optimiser outside the suite) go through it. ``fields``: what identifies the run (seed,
     experiment, algorithm, operators, backend, evaluator, pop_size, n_gen, command, tracking_time,
-    ...), merged into the summary.
+    ...), merged into the summary. ``recordings``: file names in ``run_dir`` the trackers wrote
+    (e.g. run.rrd), whose size and checksum summary.json records too.
     """
     run_dir = Path(run_dir)
     var, obj = schema.variable_names(scenario.n_joints), schema.objective_names(scenario.n_joints)
@@ -156,6 +158,5 @@ def write_run(run_dir: Path, scenario: Scenario, robot: str, res: RunResult, obs
         **fields,
     }
     results.write_run(run_dir, scenario.n_joints, history=observer.history(), population=pop, archive=arc,
-                      summary=summary, recordings=tuple(Path(tr.path).name for tr in trackers
-                                                        if getattr(tr, "path", None) is not None))
+                      summary=summary, recordings=recordings)
     return summary

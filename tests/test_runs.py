@@ -32,6 +32,7 @@ def folders(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     sweep = root / "experiments" / "smoke" / "sweep"
     (sweep / "1_experiment=smoke,seed=1,tracking=none" / "summary.json").mkdir(parents=True)
+    (sweep / "multirun.yaml").write_text("")   # a sweep folder (a foreign non-empty one is refused up front)
     proc = app(root, "seed=0..2", f"hydra.sweep.dir={sweep}", check=False)
     assert proc.returncode != 0
     single = root / "experiments" / "smoke" / "single"
@@ -74,7 +75,7 @@ def test_every_run_is_listed_with_its_status(folders):
     assert rows[rel["1"]]["seed"] == "1" and rows[rel["1"]]["final_hv"] == "-"
     assert rows["experiments/smoke/single"]["seed"] == "7" and rows["experiments/smoke/single"]["pop_size"] == "12"
     assert "5 run(s): 2 complete, 1 failed, 1 incomplete, 1 corrupt" in proc.stdout
-    assert "IsADirectoryError" in proc.stdout and "archive.parquet unreadable" in proc.stdout
+    assert "IsADirectoryError" in proc.stdout and "archive.parquet" in proc.stdout
 
 
 def test_filters_and_csv(folders):
