@@ -9,6 +9,7 @@ is :class:`puma_bench.backends.pymoo_backend.PymooProblem`, a thin wrapper of th
 from __future__ import annotations
 
 import hashlib
+from functools import lru_cache
 
 import numpy as np
 
@@ -59,10 +60,29 @@ def box_text(scenario: Scenario) -> str:
     return f"[{', '.join(f'{a:g}..{b:g}' for a, b in zip(lo, hi))}]"
 
 
+@lru_cache(maxsize=32)
+def _named_scenario(name: str, robot: str) -> Scenario:
+    # a Scenario is a frozen dataclass and the simulators only read it: loading it (two Pinocchio models,
+    # the stability box, the inertia ratio along the trajectory, ~8 ms) once per (name, robot) is enough;
+    # its arrays are made read-only so that a caller writing into the shared object fails loudly
+    sc = load_scenario(name, robot=robot)
+    for value in vars(sc).values():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    return sc
+
+
+def _scenario(scenario, robot) -> Scenario:
+    """The scenario as :func:`load_scenario` gives it; a scenario *name* with a robot *name* from a cache."""
+    if isinstance(scenario, str) and isinstance(robot, str):
+        return _named_scenario(scenario, robot)
+    return load_scenario(scenario, robot=robot)
+
+
 def simulate(X, scenario="realistic", *, evaluator: str = "numba", record: bool = False,
              num_threads: int = 1, allow_out_of_bounds: bool = False, robot: str = "puma560") -> SimResult:
     """Run the closed loop for a batch of gains (validated) and return the full :class:`SimResult`."""
-    sc = load_scenario(scenario, robot=robot)
+    sc = _scenario(scenario, robot)
     X = check_gains(X, sc, allow_out_of_bounds)
     if evaluator not in EVALUATORS:
         raise ValueError(f"unknown evaluator {evaluator!r}; allowed: {', '.join(EVALUATORS)}")
@@ -154,7 +174,7 @@ def derived_reference(sc: Scenario, n_samples: int, seed: int, factor: float, fl
 def batch_problem(scenario="realistic", *, evaluator: str = "numba", num_threads: int = 1,
                   robot: str = "puma560") -> BatchProblem:
     """The tuning problem as back ends see it: batched evaluate, bounds, n_obj (no MOEA library here)."""
-    sc = load_scenario(scenario, robot=robot)
+    sc = _scenario(scenario, robot)
     if evaluator not in EVALUATORS:
         raise ValueError(f"unknown evaluator {evaluator!r}; allowed: {', '.join(EVALUATORS)}")
 
