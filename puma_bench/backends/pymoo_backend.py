@@ -11,11 +11,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from pymoo.algorithms.moo.age import AGEMOEA
-from pymoo.algorithms.moo.moead import MOEAD
-from pymoo.algorithms.moo.nsga2 import NSGA2
-from pymoo.algorithms.moo.nsga3 import NSGA3
-from pymoo.algorithms.moo.sms import SMSEMOA
 from pymoo.core.callback import Callback
 from pymoo.core.problem import Problem
 from pymoo.operators.sampling.rnd import FloatRandomSampling
@@ -24,6 +19,19 @@ from pymoo.util.ref_dirs import get_reference_directions
 from ..pareto import nondominated_mask
 from ..operators import make_pymoo_operators
 from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation
+
+# where each algorithm's class lives, imported by build() for the one a run uses: pymoo's AGE-MOEA
+# module alone costs more to import (it compiles numba functions) than NSGA-II's whole run overhead
+_CLASSES = {"nsga2": ("pymoo.algorithms.moo.nsga2", "NSGA2"), "nsga3": ("pymoo.algorithms.moo.nsga3", "NSGA3"),
+            "moead": ("pymoo.algorithms.moo.moead", "MOEAD"), "smsemoa": ("pymoo.algorithms.moo.sms", "SMSEMOA"),
+            "agemoea": ("pymoo.algorithms.moo.age", "AGEMOEA")}
+
+
+def _algorithm_class(name: str):
+    import importlib
+
+    module, cls = _CLASSES[name]
+    return getattr(importlib.import_module(module), cls)
 
 ALGORITHMS = ("nsga2", "nsga3", "moead", "smsemoa", "agemoea")
 # the settings each algorithm reads from conf/algorithm/<name>.yaml (their values live only there)
@@ -117,19 +125,16 @@ class PymooBackend:
         crossover, mutation = make_pymoo_operators(spec.operators, problem.n_var)
         common = dict(sampling=FloatRandomSampling(), crossover=crossover, mutation=mutation)
         name = cfg["name"]
+        algorithm = _algorithm_class(name)
         if name == "moead":   # steady state: no duplicate elimination to set
             ref = _ref_dirs(cfg["ref_dirs"], problem.n_obj, spec.pop_size)
-            return MOEAD(ref_dirs=ref, n_neighbors=min(int(cfg["n_neighbors"]), len(ref)),
-                         prob_neighbor_mating=float(cfg["prob_neighbor_mating"]), **common)
+            return algorithm(ref_dirs=ref, n_neighbors=min(int(cfg["n_neighbors"]), len(ref)),
+                             prob_neighbor_mating=float(cfg["prob_neighbor_mating"]), **common)
         dup = bool(cfg["eliminate_duplicates"])
-        if name == "nsga2":
-            return NSGA2(pop_size=spec.pop_size, eliminate_duplicates=dup, **common)
         if name == "nsga3":
             ref = _ref_dirs(cfg["ref_dirs"], problem.n_obj, spec.pop_size)
-            return NSGA3(ref_dirs=ref, pop_size=spec.pop_size, eliminate_duplicates=dup, **common)
-        if name == "smsemoa":
-            return SMSEMOA(pop_size=spec.pop_size, eliminate_duplicates=dup, **common)
-        return AGEMOEA(pop_size=spec.pop_size, eliminate_duplicates=dup, **common)
+            return algorithm(ref_dirs=ref, pop_size=spec.pop_size, eliminate_duplicates=dup, **common)
+        return algorithm(pop_size=spec.pop_size, eliminate_duplicates=dup, **common)   # nsga2, smsemoa, agemoea
 
     def run(self, problem: BatchProblem, spec: RunSpec, observer: Observer | None = None) -> RunResult:
         algorithm = self.build(problem, spec)
