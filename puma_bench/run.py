@@ -115,7 +115,8 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
             stack.callback(tr.close)
         res = backend.run(problem, spec, observer)
         best = best_compromise(res.F)
-        sim = simulate(res.X[best : best + 1], scenario, record=True, evaluator="pinocchio")
+        # the recorded simulation of the best compromise is for the trackers only
+        sim = simulate(res.X[best : best + 1], scenario, record=True, evaluator="pinocchio") if trackers else None
         t0 = time.perf_counter()
         for tr in trackers:
             tr.finish(res, res.X[best], sim, scenario)
