@@ -22,7 +22,8 @@ seed: 0                    # seeds the back end's generator (same seed + config 
 pop_size: 100              # individuals
 n_gen: 100                 # generations after the initial population (evaluations = pop_size * (n_gen + 1))
 evaluator: numba           # numba (compiled kernel) | pinocchio (reference path)
-num_threads: 1             # threads of the evaluator per run (runs in parallel come from the launcher)
+num_threads: auto          # evaluator threads per run: auto = all cores when runs go one after another
+                           # (single run, basic launcher), cores // n_jobs under joblib (puma_bench.threads)
 output_root: experiments   # where sweeps and runs are written (relative to the working directory)
 archive_mc_samples: 32768  # Monte Carlo points of the archive-HV estimate (s.e. <= 0.5/sqrt(n) = 0.003)
 print_every: 1             # console line every k generations (0 = final line only)

@@ -139,6 +139,9 @@ def _task(cfg: DictConfig) -> float | None:
         return done["final_hv"]
     if done is not None:
         print(f"recomputing {run_dir}: its summary.json was made with a different config")
+    from .threads import resolve_num_threads
+
+    plain["num_threads"] = resolve_num_threads(plain["num_threads"], hc.launcher)  # auto: from the launcher, cores
     if plain["evaluator"] == "numba":
         from . import kernel
 
@@ -148,9 +151,12 @@ def _task(cfg: DictConfig) -> float | None:
             print(f"compiled in {kernel.warmup(parallel=parallel):.1f} s", flush=True)
     trackers = []
     if plain["tracking"].get("enabled", False):
-        from .tracking.rerun_tracker import RerunTracker
+        from hydra.types import RunMode
 
-        trackers.append(RerunTracker(plain["tracking"]))
+        from .tracking.rerun_tracker import RerunTracker, is_light
+
+        light = hc.mode == RunMode.MULTIRUN and is_light(plain["tracking"], hc.job.num)  # a big sweep stays small
+        trackers.append(RerunTracker(plain["tracking"], light=light))
     command = " ".join(["python -m puma_bench", *hc.overrides.task])
     try:
         summary = execute(plain, run_dir, trackers=trackers, config_yaml=OmegaConf.to_yaml(cfg), command=command,

@@ -28,7 +28,11 @@ def validate(cfg: Mapping[str, Any]) -> None:
     _int(cfg, "seed", 0)
     _int(cfg, "pop_size", 2)
     _int(cfg, "n_gen", 1)
-    _int(cfg, "num_threads", 1)
+    if cfg.get("num_threads") != "auto":   # auto: resolved at job start (puma_bench.threads)
+        try:
+            _int(cfg, "num_threads", 1)
+        except ConfigError:
+            raise ConfigError(f"num_threads must be 'auto' or an integer >= 1, got {cfg.get('num_threads')!r}") from None
     _int(cfg, "archive_mc_samples", 1)
     _int(cfg, "print_every", 0)
     if cfg.get("evaluator") not in EVALUATORS:

@@ -68,10 +68,11 @@ def best(scenario):
     return gains, closed_loop(scenario, gains[None, :], record=True)
 
 
-def write_run(run_dir: Path, scenario, best, seed: int = 7, settings=None, n_gen: int = N_GEN) -> rt.RerunTracker:
+def write_run(run_dir: Path, scenario, best, seed: int = 7, settings=None, n_gen: int = N_GEN,
+              light: bool = False) -> rt.RerunTracker:
     gains, sim = best
     data = synthetic_run(n_gen=n_gen, seed=seed)
-    tracker = rt.RerunTracker(settings or {})
+    tracker = rt.RerunTracker(settings or {}, light=light)
     tracker.start(make_meta(run_dir, seed, n_gen=n_gen))
     for gen, stats in data:
         tracker.log_generation(gen, stats)
@@ -419,3 +420,32 @@ def test_bar_chart_columns_match_per_row_bar_charts():
         for batch in rr.BarChart(row, abscissa=np.arange(1, 7), color=[1, 2, 3]).as_component_batches():
             name = batch.component_descriptor().component
             assert by_name[name][k].as_py() == [batch.as_arrow_array()[0].as_py()], name  # one per row
+
+
+def test_light_recording_holds_the_progress_only(tmp_path, scenario, best):
+    full = write_run(tmp_path / "0_seed=1", scenario, best, seed=1).path
+    light = write_run(tmp_path / "1_seed=1", scenario, best, seed=1, light=True).path
+    rows_full, _ = temporal_rows(full)
+    rows_light, timelines = temporal_rows(light)
+    assert set(rows_light) == {f"/progress/{e}" for e in
+                               ("hv", "archive_hv", "evaluations", "diverged", "archive_size", "wall_time")}
+    assert all(rows_light[e] == rows_full[e] == N_GEN + 1 for e in rows_light)
+    assert timelines["/progress/hv"] == {"generation", "evaluations"}
+    for entity in ("/progress/hv", "/progress/archive_hv"):   # the same values as the full recording's
+        get = [[v for c in RrdReader(p).stream().filter(content=entity, is_static=False)
+                for v in c.to_record_batch().to_pydict()["Scalars:scalars"]] for p in (full, light)]
+        assert get[0] == get[1]
+    assert "Light recording" in static_values(light, "/run/summary")["TextDocument:text"][0][0]
+    assert light.stat().st_size < full.stat().st_size / 5
+    # job numbers from full_recordings on are light; null records every job in full
+    assert [rt.is_light({"full_recordings": 2}, j) for j in range(4)] == [False, False, True, True]
+    assert not rt.is_light({"full_recordings": None}, 10**6)
+    with pytest.raises(ValueError, match="full_recordings"):
+        rt.RerunTracker({"full_recordings": -1})
+    # the sweep's Best run tab comes from the best run that has a full recording
+    for i, hv in ((0, 0.61), (1, 0.64)):   # the light run has the higher HV
+        (tmp_path / f"{i}_seed=1" / "summary.json").write_text(json.dumps(
+            {"experiment": "unit", "algorithm": "nsga2", "operators": "sbx_pm", "seed": 1, "final_archive_hv": hv}))
+    comp = merge_module.write_comparison([full, light], tmp_path / "comparison.rrd", tmp_path)
+    rows, _ = temporal_rows(comp)
+    assert rows["/best_run/sim/angle/joint1"] == scenario.n_samples + 1

@@ -4,8 +4,9 @@ Every ``run.rrd`` under the sweep folder stays its own recording (its own record
 blueprint; all share the application id ``puma_bench``), so the viewer lists the runs side by side.
 First comes one more recording, the sweep's **comparison** (:func:`write_comparison`), which the
 viewer opens on: every run's population and archive HV overlaid in one view each (one line per run,
-named experiment / algorithm + operators / seed), and the best run's (highest final archive HV)
-robot and joint angles, copied from its recording.
+named experiment / algorithm + operators / seed), and the best run's (highest final archive HV
+among the runs with a full recording, see ``tracking.full_recordings``) robot and joint angles,
+copied from its recording.
 The merge is done by the rerun CLI shipped with the SDK (``rerun rrd merge``): plain concatenation
 of ``.rrd`` files is not a valid file (each carries its own footer/manifest). The result is written
 to a temporary name and renamed, then read back to check that every run's recording id is present.
@@ -89,9 +90,16 @@ def write_comparison(runs: list[Path], out: Path, sweep_dir: Path) -> Path:
             st.log(f"compare/{metric}/{slug}", rr.SeriesLines(names=label, colors=joint_color(i)), static=True)
             for chunk in RrdReader(run).stream().filter(content=f"/progress/{metric}", is_static=False).to_chunks():
                 st.send_chunks(chunk.with_entity_path(f"/compare/{metric}/{slug}"))
-    scored = [(hv, i) for i, (_, hv) in enumerate(labels) if hv is not None]
-    best = max(scored)[1] if scored else 0
-    for chunk in RrdReader(runs[best]).stream().filter(content=["/robot/**", "/sim/**"]).to_chunks():
+    # the best run among those with a full recording (light, progress-only ones hold no robot or
+    # simulation: tracking.full_recordings); highest final archive HV first
+    order = sorted((i for i, (_, hv) in enumerate(labels) if hv is not None), key=lambda i: -labels[i][1])
+    best, chunks = 0, []
+    for i in order + [i for i in range(len(runs)) if i not in order]:
+        chunks = RrdReader(runs[i]).stream().filter(content=["/robot/**", "/sim/**"]).to_chunks()
+        if chunks:
+            best = i
+            break
+    for chunk in chunks:
         st.send_chunks(chunk.with_entity_path("/best_run" + chunk.entity_path))
     n_joints = len({c.entity_path for c in RrdReader(runs[best]).stream().filter(content="/sim/angle/**")
                     .to_chunks()})

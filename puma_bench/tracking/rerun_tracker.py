@@ -125,6 +125,9 @@ def check_settings(settings: Mapping | None, n_obj: int | None = None) -> dict[s
             f"tracking: unknown setting(s) {sorted(unknown)}; allowed: {', '.join(sorted(DEFAULTS))}"
         )
     out = {**DEFAULTS, **raw}
+    full = out["full_recordings"]
+    if full is not None and (isinstance(full, bool) or not isinstance(full, int) or full < 0):
+        raise ValueError(f"tracking.full_recordings must be an integer >= 0 or null (every run full), got {full!r}")
     for key in ("population_every", "flush_every"):
         if int(out[key]) != out[key] or out[key] < 1:
             raise ValueError(f"tracking.{key} must be an integer >= 1, got {out[key]!r}")
@@ -239,11 +242,23 @@ def _quaternions_xyzw(R: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- the tracker
 
 
-class RerunTracker:
-    """Writes a run's rerun recording (see the module doc). Implements ``tracking.base.Tracker``."""
+def is_light(settings: Mapping, job_number: int) -> bool:
+    """Whether job ``job_number`` of a sweep (Hydra's ``hydra.job.num``, from 0) writes a light recording:
+    jobs from ``full_recordings`` on do (null: none does). A single run is job 0."""
+    full = check_settings(settings)["full_recordings"]
+    return full is not None and int(job_number) >= full
 
-    def __init__(self, settings: Mapping | None = None):
+
+class RerunTracker:
+    """Writes a run's rerun recording (see the module doc). Implements ``tracking.base.Tracker``.
+
+    ``light=True``: a progress-only recording (``run/*`` and ``progress/*``: HV, archive HV, counts,
+    wall time, sent once at the end), about 50 times smaller than the full one; a big sweep writes
+    these for the jobs from ``tracking.full_recordings`` on (:func:`is_light`)."""
+
+    def __init__(self, settings: Mapping | None = None, *, light: bool = False):
         self.settings = check_settings(settings)
+        self.light = bool(light)
         self.path: Path | None = None          # the final run.rrd
         self.tmp_path: Path | None = None      # written until close()
         self.recording_id: str | None = None
@@ -298,6 +313,10 @@ class RerunTracker:
                             media_type=rr.MediaType.MARKDOWN),
             static=True,
         )
+        if self.light:
+            self._log_styles()
+            stream.send_blueprint(light_blueprint(), make_active=True, make_default=True)
+            return
         stream.log("population", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self._log_styles()
         stream.send_blueprint(self.blueprint(), make_active=True, make_default=True)
@@ -315,6 +334,8 @@ class RerunTracker:
             ("progress/wall_time", "wall time, s", [127, 127, 127]),
         ):
             st.log(path, rr.SeriesLines(names=name, colors=color), static=True)
+        if self.light:
+            return
         for j, name in enumerate(meta.objective_names):
             st.log(f"objectives/{name}", rr.SeriesLines(names=[f"{name} min", f"{name} median"],
                                                         colors=[joint_color(j), _DESIRED]), static=True)
@@ -355,10 +376,10 @@ class RerunTracker:
             np.array(stats.f_min, dtype=float), np.array(stats.f_median, dtype=float),
             np.array(gen.X[b], dtype=float), np.array(gen.F[b], dtype=float),
         ))
-        if g % self.settings["population_every"] == 0 or (self._meta and g >= self._meta.n_gen):
+        if not self.light and (g % self.settings["population_every"] == 0 or (self._meta and g >= self._meta.n_gen)):
             self._buffer_population(gen, stats)
         self._last_gen = g
-        if len(self._rows) >= self.settings["flush_every"]:
+        if not self.light and len(self._rows) >= self.settings["flush_every"]:   # light: one send at the end
             self._flush_generations()
 
     def _buffer_population(self, gen, stats: GenerationStats) -> None:
@@ -381,6 +402,8 @@ class RerunTracker:
                               ("progress/diverged", 5), ("progress/wall_time", 6), ("progress/evaluations", 1)):
                 st.send_columns(path, indexes=idx, columns=rr.Scalars.columns(
                     scalars=np.array([r[col] for r in rows], dtype=float)))
+            if self.light:
+                return
             fmin = np.stack([r[7] for r in rows])
             fmed = np.stack([r[8] for r in rows])
             if self._f0 is None:
@@ -446,9 +469,10 @@ class RerunTracker:
         if self._stream is None:
             raise RuntimeError("RerunTracker.finish before start()")
         self._flush_generations()
-        self._log_simulation(sim, scenario)
-        if self.settings["robot_3d"]:
-            self._log_robot(sim, scenario)
+        if not self.light:
+            self._log_simulation(sim, scenario)
+            if self.settings["robot_3d"]:
+                self._log_robot(sim, scenario)
         self._log_summary(result, np.asarray(best_gains, dtype=float), sim)
         self._finished = True
 
@@ -547,6 +571,9 @@ class RerunTracker:
             "| IAE, rad | " + " | ".join(f"{x:.4g}" for x in iae) + " |",
             "", f"variables: {', '.join(names)}; objectives: {', '.join(meta.objective_names)}",
         ]
+        if self.light:
+            lines += ["", "Light recording (progress only): this job's number is at or past "
+                      f"`tracking.full_recordings` = {self.settings['full_recordings']}."]
         self._stream.log("run/summary", rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN),
                          static=True)
 
@@ -583,6 +610,24 @@ class RerunTracker:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def light_blueprint():
+    """The layout of a light (progress-only) recording: the HV and count curves, the summary and config."""
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(
+        rrb.Tabs(
+            rrb.Vertical(
+                rrb.TimeSeriesView(name="Hypervolume (normalised)", origin="/progress",
+                                   contents=["/progress/hv", "/progress/archive_hv"]),
+                rrb.TimeSeriesView(name="Diverged / archive size", origin="/progress",
+                                   contents=["/progress/diverged", "/progress/archive_size"]),
+                name="Progress (light recording)"),
+            rrb.Horizontal(rrb.TextDocumentView(name="Summary", origin="/run/summary"),
+                           rrb.TextDocumentView(name="Config", origin="/run/config"), name="Config")),
+        rrb.TimePanel(timeline="generation", state="collapsed"),
+        rrb.BlueprintPanel(state="expanded"), rrb.SelectionPanel(state="collapsed"))
 
 
 def make_blueprint(objective_names: list[str], n_joints: int, scatter_names: list[str], *, active_tab: int = 0):

@@ -1,0 +1,49 @@
+"""How many evaluator threads a job gets: ``num_threads: auto`` resolved at job start.
+
+The cores are those this process may run on (``os.sched_getaffinity``: a Slurm or ``taskset``
+allocation counts, not the machine's total). How many jobs share them depends on the launcher
+that runs the sweep (Hydra's ``HydraConfig`` names it, ``hydra.launcher._target_``):
+
+* no launcher (a single run) or Hydra's basic launcher: one job at a time, so the job takes every
+  core (the kernel's ``prange`` over blocks of individuals);
+* joblib: ``n_jobs`` jobs at once (``-1`` or unset = one per core), so each job gets
+  ``cores // n_jobs`` threads, at least one: one thread per job when the jobs fill the cores;
+* submitit (Slurm or local): the ``cpus_per_task`` the launcher asked for (its default is 1);
+* any other launcher: one thread (it may run jobs side by side; never oversubscribe).
+
+The kernel's blocks are independent and each is computed by the same code whatever thread runs
+it, so results do not depend on the thread count (tested: ``tests/test_threads.py``).
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Mapping
+
+
+def available_cores() -> int:
+    """Cores this process may run on (its CPU affinity), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - no sched_getaffinity on this platform
+        return max(1, os.cpu_count() or 1)
+
+
+def resolve_num_threads(value: Any, launcher: Mapping | None = None, cores: int | None = None) -> int:
+    """The evaluator's thread count for a job: ``value`` itself if it is an integer, else (``auto``)
+    from the launcher's config ``launcher`` (``hydra.launcher``; None for a single run)."""
+    if value != "auto":
+        return int(value)
+    cores = available_cores() if cores is None else int(cores)
+    target = str((launcher or {}).get("_target_", "")) if launcher is not None else ""
+    if launcher is None or target.endswith("BasicLauncher"):
+        return cores
+    if "joblib" in target.lower():
+        n_jobs = (launcher or {}).get("n_jobs") or -1
+        n_jobs = int(n_jobs)
+        # joblib's negative n_jobs count from the cores: -1 = all of them, -2 = all but one, ...
+        parallel = max(1, cores + 1 + n_jobs) if n_jobs < 0 else min(n_jobs, cores)
+        return max(1, cores // max(1, parallel))
+    if "submitit" in target.lower():
+        return max(1, int((launcher or {}).get("cpus_per_task") or 1))
+    return 1
