@@ -5,6 +5,7 @@ One function each, shared by the run (``summary.json``) and the report's reprodu
 
 from __future__ import annotations
 
+import functools
 import platform
 import subprocess
 from importlib import metadata
@@ -16,13 +17,20 @@ RUN_PACKAGES = ("puma-bench", "numpy", "pin", "pymoo", "deap", "numba", "hydra-c
 
 def package_versions(packages=RUN_PACKAGES) -> dict[str, str]:
     """{"python": version, package: version} for the installed ones of ``packages``."""
+    return dict(_versions(tuple(packages)))
+
+
+@functools.lru_cache(maxsize=8)
+def _versions(packages: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+    # once per process: the code a process runs is the code it imported (metadata scans site-packages,
+    # ~0.1 s per call, paid by every job of a sweep otherwise)
     out = {"python": platform.python_version()}
     for name in packages:
         try:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             pass
-    return out
+    return tuple(out.items())
 
 
 def git_commit(where: Path | None = None, *, mark_dirty: bool = False) -> str | None:
