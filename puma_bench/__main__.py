@@ -76,8 +76,10 @@ def _configs_to_check(overrides: list[str]):
         cfg = compose("config", overrides=base, return_hydra_config=True)
         params = cfg.hydra.sweeper.get("params") or {}
         yield cfg
+        from_params = False
         for key, value in params.items():
             if key not in sweeps:
+                from_params = True
                 sweeps[key] = list(parser.parse_overrides([f"{key}={value}"])[0].sweep_string_iterator())
         if not sweeps:
             return
@@ -95,8 +97,11 @@ def _configs_to_check(overrides: list[str]):
             return job
 
         for i, gcombo in enumerate(itertools.product(*groups.values())):
-            composed = compose("config", overrides=fixed + [f"{k}={v}" for k, v in zip(groups, gcombo)]
-                               + [f"{k}={v[0]}" for k, v in plain.items()] + [f"seed={s}" for s in seeds[:1]])
+            if i == 0 and not from_params:   # the base compose is this combination (every sweep at its first value)
+                composed = cfg
+            else:
+                composed = compose("config", overrides=fixed + [f"{k}={v}" for k, v in zip(groups, gcombo)]
+                                   + [f"{k}={v[0]}" for k, v in plain.items()] + [f"seed={s}" for s in seeds[:1]])
             for combo in itertools.product(*plain.values()):
                 yield with_values(composed, plain, combo)
             if i == 0:
