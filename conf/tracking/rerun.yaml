@@ -8,7 +8,7 @@ file: run.rrd                  # file name inside the run folder
 population_every: 1            # log the population's objective-space scatter every k generations
 scatter_objectives: [1, 2, 3]  # the three objectives (1-based, e.g. iae1 iae2 iae3) on the scatter's x, y, z
 full_recordings: 10            # sweep jobs 0..9 (hydra.job.num) write the full recording, later ones a light,
-                               # progress-only one (HV curves, counts, summary: ~50x smaller); null = all full
+                               # progress-only one (HV curves, counts, summary: 0.1 MB vs 1.3); null = all full
 flush_every: 10                # generations buffered before they are sent as columns (send_columns)
 robot_3d: true                 # 3D view of the robot following the best compromise's trajectory
 frame_axis_length: 0.08        # m, drawn length of the link frames' axes

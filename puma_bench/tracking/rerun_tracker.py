@@ -253,7 +253,7 @@ class RerunTracker:
     """Writes a run's rerun recording (see the module doc). Implements ``tracking.base.Tracker``.
 
     ``light=True``: a progress-only recording (``run/*`` and ``progress/*``: HV, archive HV, counts,
-    wall time, sent once at the end), about 50 times smaller than the full one; a big sweep writes
+    wall time, sent once at the end), 0.1 MB against the full one's 1.3 MB at 100 x 100; a big sweep writes
     these for the jobs from ``tracking.full_recordings`` on (:func:`is_light`)."""
 
     def __init__(self, settings: Mapping | None = None, *, light: bool = False):
