@@ -8,6 +8,11 @@ overhead, by appending a function that takes the parsed args and prints its tabl
   Pinocchio loop (``loop_closed_loop``: same algorithm, pin.rnea/pin.aba per individual in Python),
   best of ``--repeats``, with the ratios kernel/batched and batched/loop.
 * ``compile``: cold compile (fresh NUMBA_CACHE_DIR) and cached start of the kernel, in subprocesses.
+* ``optimizer``, ``tracking``: optimiser overhead per generation; a default run with tracking on / off.
+* ``api``: ``evaluate(X, "realistic")`` by name against a loaded Scenario at N = 200.
+* ``e2e``: ``python -m puma_bench experiment=realvalued seed=0..9`` as typed (basic launcher, then joblib)
+  against the kernel's one-thread time for the same simulations, and their ratio (``--e2e-python``:
+  other checkouts side by side).
 """
 
 from __future__ import annotations
@@ -167,22 +172,81 @@ def section_tracking(args) -> None:
           f"(tracker's own time in the last run: {summary['tracking_time']:.2f} s)")
 
 
-def section_e2e(args) -> None:
-    """End to end: python -m puma_bench experiment=realvalued seed=0..9 hydra/launcher=joblib (wall time)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "puma_bench", "experiment=realvalued", "seed=0..9", "hydra/launcher=joblib",
-               f"output_root={tmp}", "print_every=0"]
-        print("== end to end: " + " ".join(cmd[1:-2]) + " (default budget 100 x 100, joblib on all cores)")
+def section_api(args) -> None:
+    """``evaluate(X, "realistic")`` (a scenario name) against ``evaluate(X, loaded_scenario)`` at N = 200."""
+    from .problem import evaluate
+
+    sc = load_scenario(args.scenario)
+    X = np.random.default_rng(0).uniform(sc.gain_lower, sc.gain_upper, (200, sc.n_var))
+    evaluate(X, args.scenario)   # kernel loaded, name cached: what every later call sees
+    best = {"name": np.inf, "loaded": np.inf}
+    for _ in range(max(args.repeats, 5)):   # alternating: load bursts on the shared machine hit both alike
+        best["name"] = min(best["name"], _best_time(lambda: evaluate(X, args.scenario), 1))
+        best["loaded"] = min(best["loaded"], _best_time(lambda: evaluate(X, sc), 1))
+    print(f"== evaluate at N = 200, scenario {args.scenario!r}: by name {best['name'] * 1e3:.1f} ms, loaded "
+          f"Scenario {best['loaded'] * 1e3:.1f} ms, name / loaded {best['name'] / best['loaded']:.3f} "
+          f"(best of {max(args.repeats, 5)}, load average {os.getloadavg()[0]:.1f})")
+
+
+def _kernel_time(n_runs: int, pop_size: int, n_gen: int, scenario: str) -> float:
+    """Seconds the kernel takes on one thread for a sweep's simulations: n_runs x (n_gen + 1) batches of
+    pop_size gain vectors uniform in the box (as a run evaluates them: one batch per generation)."""
+    from . import kernel
+
+    sc = load_scenario(scenario)
+    kernel.warmup()
+    rng = np.random.default_rng(0)
+    batches = [rng.uniform(sc.gain_lower, sc.gain_upper, (pop_size, sc.n_var)) for _ in range(n_gen + 1)]
+    t0 = time.perf_counter()
+    for _ in range(n_runs):
+        for X in batches:
+            kernel.closed_loop(sc, X, num_threads=1)
+    return time.perf_counter() - t0
+
+
+def _sweep_time(python: str, n_runs: int, extra: list[str]) -> tuple[float, int, str, float]:
+    """Wall time of ``python -m puma_bench experiment=realvalued seed=0..n-1 [extra]`` as a user types it
+    (tracking on, merge and report included), in a fresh folder; (seconds, runs done, status, MB written)."""
+    with tempfile.TemporaryDirectory(prefix="puma_e2e_") as tmp:
+        cmd = [python, "-m", "puma_bench", "experiment=realvalued", f"seed=0..{n_runs - 1}", *extra,
+               f"output_root={tmp}"]
         t0 = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True)
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
         wall = time.perf_counter() - t0
-        runs = sorted(Path(tmp).rglob("summary.json"))
-        status = "ok" if proc.returncode == 0 else f"FAILED ({proc.returncode}): {proc.stderr[-500:]}"
-        print(f"  {len(runs)} runs, wall time {wall:.1f} s, {status}")
+        runs = len(list(Path(tmp).rglob("summary.json")))
+        ok = proc.returncode == 0 and any(Path(tmp).rglob("report.md"))
+        mb = sum(p.stat().st_size for p in Path(tmp).rglob("*.rrd")) / 1e6
+        return wall, runs, "ok" if ok else f"FAILED ({proc.returncode}): {proc.stderr[-300:]}", mb
+
+
+def section_e2e(args) -> None:
+    """End to end: ``python -m puma_bench experiment=realvalued seed=0..9`` exactly as typed (basic launcher,
+    then hydra/launcher=joblib) against the kernel's one-thread time for the same simulations, in one run.
+    ``--e2e-python`` adds other interpreters (e.g. another checkout's venv) measured side by side."""
+    n, pop, gens = args.e2e_runs, 100, 100
+    pythons = [sys.executable, *args.e2e_python]
+    print(f"== end to end: python -m puma_bench experiment=realvalued seed=0..{n - 1} (tracking on, merge and "
+          f"report included), {n} x {pop * (gens + 1):,} simulations; load average {os.getloadavg()[0]:.1f} "
+          f"at start, {os.cpu_count()} cores")
+    k0 = _kernel_time(n, pop, gens, args.scenario)
+    print(f"  kernel alone, 1 thread, {n * pop * (gens + 1):,} simulations in batches of {pop}: {k0:.1f} s")
+    rows = []
+    for python in pythons:
+        for label, extra in (("basic launcher", []), ("hydra/launcher=joblib", ["hydra/launcher=joblib"])):
+            wall, runs, status, mb = _sweep_time(python, n, extra)
+            rows.append((python, label, wall, runs, status, mb))
+            print(f"  {python}: {label:<22} {wall:6.1f} s wall, {runs} runs, recordings {mb:5.1f} MB, {status}",
+                  flush=True)
+    k1 = _kernel_time(n, pop, gens, args.scenario)
+    kernel_s = min(k0, k1)   # the kernel measured before and after the sweeps: the less loaded of the two
+    print(f"  kernel alone again: {k1:.1f} s; ratio sweep wall / kernel ({kernel_s:.1f} s, the smaller):")
+    for python, label, wall, runs, status, mb in rows:
+        print(f"    {python}: {label:<22} {wall / kernel_s:5.2f}x")
+    print(f"  load average {os.getloadavg()[0]:.1f} at end")
 
 
 SECTIONS = {"kernel": section_kernel, "compile": section_compile, "optimizer": section_optimizer,
-            "tracking": section_tracking, "e2e": section_e2e}
+            "tracking": section_tracking, "api": section_api, "e2e": section_e2e}
 
 
 def main(argv=None) -> None:
@@ -193,6 +257,9 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=5, help="best-of-k repeats")
     ap.add_argument("--loop-subset", type=int, default=50, help="individuals timed for the per-individual loop")
     ap.add_argument("--generations", type=int, default=100, help="generations for the optimizer/tracking sections")
+    ap.add_argument("--e2e-runs", type=int, default=10, help="seeds of the end-to-end sweep (seed=0..n-1)")
+    ap.add_argument("--e2e-python", nargs="*", default=[],
+                    help="more interpreters for the end-to-end section (e.g. another checkout's .venv/bin/python)")
     args = ap.parse_args(argv)
     for name in args.only.split(","):
         if name not in SECTIONS:
