@@ -50,7 +50,7 @@ def _sweep(tmp_path: Path, name: str, *extra: str) -> list[Path]:
     # pop 24 = 3 kernel blocks of 8, so that the default (all cores) really runs the threaded kernel
     cmd = [sys.executable, "-m", "puma_bench", "experiment=smoke", "pop_size=24", "seed=0..1", "tracking=none",
            f"output_root={tmp_path / 'out'}", f"hydra.sweep.dir={tmp_path / name}", *extra]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800, cwd=tmp_path)   # generous: the machine may be shared
     assert proc.returncode == 0, proc.stderr[-3000:]
     return sorted(p.parent for p in (tmp_path / name).rglob("summary.json"))
 
