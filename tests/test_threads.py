@@ -66,9 +66,9 @@ def test_sweep_tables_identical_across_threads_and_launchers(tmp_path):
         assert len(runs[variant]) == 2
         for a, b in zip(runs["auto"], runs[variant]):
             for table in TABLES:
-                x, y = read_table(a, table), read_table(b, table)
+                x, y = read_table(a, table, 6), read_table(b, table, 6)
                 cols = [c for c in x.columns if c not in TIMES]
                 assert list(x.columns) == list(y.columns)
                 assert x[cols].equals(y[cols]), f"{table} of {a.name} differs under {variant}"
     # and the comparison can fail: two seeds give different tables
-    assert not read_table(runs["auto"][0], "population.parquet").equals(read_table(runs["auto"][1], "population.parquet"))
+    assert not read_table(runs["auto"][0], "population.parquet", 6).equals(read_table(runs["auto"][1], "population.parquet", 6))
