@@ -104,8 +104,10 @@ def _configs_to_check(overrides: list[str]):
         cfg = compose("config", overrides=base, return_hydra_config=True)
         params = cfg.hydra.sweeper.get("params") or {}
         yield cfg
+        from_params = False
         for key, value in params.items():
             if key not in sweeps:
+                from_params = True
                 sweeps[key] = list(parser.parse_overrides([f"{key}={value}"])[0].sweep_string_iterator())
         if not sweeps:
             return
@@ -123,8 +125,11 @@ def _configs_to_check(overrides: list[str]):
             return job
 
         for i, gcombo in enumerate(itertools.product(*groups.values())):
-            composed = compose("config", overrides=fixed + [f"{k}={v}" for k, v in zip(groups, gcombo)]
-                               + [f"{k}={v[0]}" for k, v in plain.items()] + [f"seed={s}" for s in seeds[:1]])
+            if i == 0 and not from_params:   # the base compose is this combination (every sweep at its first value)
+                composed = cfg
+            else:
+                composed = compose("config", overrides=fixed + [f"{k}={v}" for k, v in zip(groups, gcombo)]
+                                   + [f"{k}={v[0]}" for k, v in plain.items()] + [f"seed={s}" for s in seeds[:1]])
             for combo in itertools.product(*plain.values()):
                 yield with_values(composed, plain, combo)
             if i == 0:
@@ -203,6 +208,9 @@ def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
         say(f"recomputing {shown(run_dir)}: its summary.json was made with a different config")
     elif (status := results.run_status(run_dir))[0] == "corrupt":
         say(f"recomputing {shown(run_dir)}: corrupt ({status[1]})")
+    from .threads import resolve_num_threads
+
+    plain["num_threads"] = resolve_num_threads(plain["num_threads"], hc.launcher)  # auto: from the launcher, cores
     if plain["evaluator"] == "numba":
         from . import kernel
 
@@ -212,9 +220,12 @@ def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
             say(f"compiled in {kernel.warmup(parallel=parallel):.1f} s")
     trackers = []
     if plain["tracking"].get("enabled", False):
-        from .tracking.rerun_tracker import RerunTracker
+        from hydra.types import RunMode
 
-        trackers.append(RerunTracker(plain["tracking"]))
+        from .tracking.rerun_tracker import RerunTracker, is_light
+
+        light = hc.mode == RunMode.MULTIRUN and is_light(plain["tracking"], hc.job.num)  # a big sweep stays small
+        trackers.append(RerunTracker(plain["tracking"], light=light))
     command = " ".join(["python -m puma_bench", *hc.overrides.task])
     try:
         summary = execute(plain, run_dir, trackers=trackers, config_yaml=OmegaConf.to_yaml(cfg), command=command,

@@ -23,7 +23,7 @@ LAYERS = [
     ("tracking", ["tracking."]),
     ("report", ["report."]),
     ("app", ["config", "console", "runs", "callbacks", "__main__", "bench", "validity", "folders", "preflight",
-             "lifecycle", "puma_bench"]),
+             "lifecycle", "threads", "puma_bench"]),
 ]
 
 # Known exceptions to the rule (none; an entry here needs a comment saying why).
