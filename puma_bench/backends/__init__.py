@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-BACKENDS = ("pymoo", "deap")
+BACKENDS = ("pymoo", "deap", "random")
 
 
 def get_backend(name: str):
@@ -15,4 +15,8 @@ def get_backend(name: str):
         from .deap_backend import DeapBackend
 
         return DeapBackend()
+    if name == "random":
+        from .random_backend import RandomBackend
+
+        return RandomBackend()
     raise ValueError(f"unknown backend {name!r}; allowed: {', '.join(BACKENDS)}")

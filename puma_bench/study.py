@@ -1,0 +1,157 @@
+"""The study (``python -m puma_bench experiment=study``): a union of sweeps, one report.
+
+* :class:`StudySweeper` -- Hydra's basic sweeper over the union of several Cartesian products
+  (``hydra.sweeper.arms``, see ``conf/hydra/sweeper/study.yaml``): the operator-family grid, the
+  other algorithms at the default cell, random search, the suite arms. Jobs keep one order, and the
+  study's sub-folders are named by their overrides, so a re-run into the same folder resumes.
+* :class:`StudyOutputs` -- the multirun callback: the study report with the problem's validity check,
+  the fixed-point baselines (best uniform gain vector, the paper's Table 1) and the power statement
+  in its first section.
+* :func:`fixed_baselines` -- those fixed gain vectors' objectives, once per problem.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf
+
+
+def _key(item: str) -> str:
+    return item.split("=", 1)[0].lstrip("+~")
+
+
+def arm_overrides(arm: Mapping[str, Any], arguments: list[str]) -> list[str]:
+    """The arm's ``key=sweep`` items, minus the keys the command line sets, then the command line."""
+    given = {_key(a) for a in arguments}
+    return [f"{k}={v}" for k, v in arm.items() if k not in given] + list(arguments)
+
+
+def study_jobs(params: Mapping[str, Any] | None, arms: Mapping[str, Mapping[str, Any]], arguments: list[str],
+               parser: OverridesParser) -> list[list[str]]:
+    """Every job's overrides: for each arm in order, the product of params, the arm and the command
+    line (the command line wins over both); a job listed by two arms runs once."""
+    seen, jobs = set(), []
+    base = [f"{k}={v}" for k, v in (params or {}).items()]
+    for name, arm in arms.items():
+        items = arm_overrides(arm, arguments)
+        given = {_key(a) for a in items}
+        conf = [b for b in base if _key(b) not in given] + items
+        for batch in BasicSweeper.split_arguments(parser.parse_overrides(conf), None):
+            for job in batch:
+                sig = tuple(sorted(job))
+                if sig not in seen:
+                    seen.add(sig)
+                    jobs.append(job)
+    return jobs
+
+
+class StudySweeper(BasicSweeper):
+    """BasicSweeper whose job list is the union of ``arms`` (see :func:`study_jobs`)."""
+
+    def __init__(self, max_batch_size: int | None = None, params: dict | None = None, arms: dict | None = None):
+        super().__init__(max_batch_size=max_batch_size, params=params)
+        self.arms = dict(arms or {})
+
+    def sweep(self, arguments: list[str]) -> Any:
+        if not self.arms:
+            return super().sweep(arguments)
+        parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
+        jobs = study_jobs(self.params, self.arms, list(arguments), parser)
+        n = self.max_batch_size or len(jobs)
+        self.overrides = [jobs[i:i + n] for i in range(0, len(jobs), n)]
+        sweep_dir = Path(self.config.hydra.sweep.dir)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+        returns, start = [], 0
+        while not self.is_done():
+            batch = self.get_job_batch()
+            results = self.launcher.launch(batch, initial_job_idx=start)
+            for r in results:
+                _ = r.return_value       # raise if a job failed, as the basic sweeper does
+            start += len(batch)
+            returns.append(results)
+        return returns
+
+
+def fixed_baselines(robot: str, scenario: str, n_uniform: int | None = None) -> dict[str, np.ndarray]:
+    """{label: (n_obj,) IAE, rad} of the fixed gain vectors compared with every algorithm:
+
+    * the best uniform gain vector: gains lo + s (hi - lo) for s on the grid of conf/validity.yaml
+      (``budget.n_uniform`` points in (0, 1]), the one of highest HV w.r.t. the problem's reference
+      point (as in ``puma_bench.validity``); diverged gains excluded;
+    * the paper's Table 1 gains, when the robot has them (PUMA 560) and they lie in the box."""
+    from .metrics import hypervolume
+    from .problem import evaluate, hv_reference, reference_gains
+    from .scenario import load_scenario
+    from .validity import load_settings
+
+    sc = load_scenario(scenario, robot=robot)
+    ref = hv_reference(sc)       # the same "auto" point as the runs (computed once per process)
+    n = int(n_uniform or load_settings()["budget"]["n_uniform"])
+    lo, hi = np.asarray(sc.gain_lower, float), np.asarray(sc.gain_upper, float)
+    U = lo + np.linspace(0.0, 1.0, n + 1)[1:, None] * (hi - lo)
+    F, D = evaluate(U, scenario=sc, return_diverged=True)
+    hv = [hypervolume(f[None], ref) if not d else -1.0 for f, d in zip(F, D)]
+    out = {"best uniform gains": np.asarray(F[int(np.argmax(hv))], float)}
+    try:
+        g = np.asarray(reference_gains("paper_table1", robot=robot), float)
+    except (KeyError, ValueError):
+        g = None
+    if g is not None and g.shape == lo.shape and np.all(g >= lo) and np.all(g <= hi):
+        out["paper Table 1"] = np.asarray(evaluate(g[None], scenario=sc)[0], float)
+    return out
+
+
+def write_study_report(paths, out, cfg: Mapping[str, Any] | None = None, *, validity: bool = True,
+                       simulate: bool = True) -> Path:
+    """The study report: ``build_report`` with the validity check, the fixed baselines and the power
+    statement first. ``cfg``: the study's ``study`` block (a12, power, alpha, tests, seeds, margin)."""
+    from .report import build_report
+    from .report.loading import load_runs
+    from .report.power import seeds_for_power
+
+    cfg = dict(cfg or {})
+    runs, _ = load_runs(paths)
+    problems = sorted({(r.robot, r.scenario) for r in runs})
+    pre = []
+    a12, power, alpha, m = (float(cfg.get("a12", 0.71)), float(cfg.get("power", 0.8)), float(cfg.get("alpha", 0.05)),
+                            int(cfg.get("tests", 16)))
+    n_need, pw = seeds_for_power(a12, power, alpha, m=m, n_min=2)
+    seeds = sorted({r.seed for r in runs if r.seed is not None})
+    pre.append("## Design: seeds from a power calculation\n")
+    pre.append(f"Two-sided Wilcoxon rank-sum, Holm over the {m} tests of one question (one indicator, one pair "
+               f"of families, every pop × gen cell), large effect A12 = {a12} (normal shift model), power "
+               f"{power}: the smallest p must pass alpha/m = {alpha / m:.4g}, which needs **n = {n_need} runs per "
+               f"group** (simulated power {pw:.3f}, `puma_bench.report.power.seeds_for_power`); at least 30 "
+               f"(Arcuri & Briand). Seeds present: {len(seeds)} distinct.\n")
+    if validity:
+        from .validity import check_validity, validity_section
+
+        for robot, scenario in problems:
+            if robot == "puma560":
+                pre.append(validity_section(check_validity(robot, scenario), level=2))
+    fixed = {}
+    for robot, scenario in problems:
+        try:
+            fixed[(scenario, robot)] = fixed_baselines(robot, scenario)
+        except (KeyError, ValueError, FileNotFoundError) as err:
+            pre.append(f"- fixed baselines of {robot} / {scenario} not computed: {err}")
+    return build_report(list(paths), out, baseline={"operators": "sbx_pm"}, simulate=simulate,
+                        preamble="\n".join(pre), fixed_baselines=fixed, grid=True,
+                        equivalence_margin=float(cfg.get("margin", 0.06)), title="The study")
+
+
+class StudyOutputs(Callback):
+    """After the study's multirun: ``report.md`` in the sweep folder, or ``study.report`` if set."""
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        sweep = Path(config.hydra.sweep.dir)
+        block = OmegaConf.to_container(config.get("study") or {}, resolve=True)
+        out = Path(block.get("report") or sweep / "report.md")
+        print(f"report: {write_study_report([sweep], out, block, validity=bool(block.get('validity', True)), simulate=bool(block.get('simulate', True)))}")
