@@ -115,13 +115,22 @@ def check_overrides(overrides: list[str]) -> bool:
     (``hydra.sweeper.params``), i.e. the call is a multirun even without ``-m``."""
     from .config import validate
 
-    sweeps_itself = False
+    sweeps_itself, arms = False, {}
     for cfg in _configs_to_check(overrides):
         plain = OmegaConf.to_container(cfg, resolve=False)
         hydra_cfg = plain.pop("hydra", None)
         if hydra_cfg is not None:
             sweeps_itself = bool((hydra_cfg.get("sweeper") or {}).get("params"))
+            arms = (hydra_cfg.get("sweeper") or {}).get("arms") or {}
         validate(to_plain(OmegaConf.create(plain)))
+    if arms:   # the study sweeper (puma_bench.study): every arm's configs too
+        from .study import arm_overrides
+
+        for arm in (a for a in arms.values() if a):
+            for cfg in _configs_to_check(arm_overrides(arm, overrides)):
+                plain = OmegaConf.to_container(cfg, resolve=False)
+                plain.pop("hydra", None)
+                validate(to_plain(OmegaConf.create(plain)))
     return sweeps_itself
 
 
@@ -189,6 +198,9 @@ def main(argv: list[str] | None = None) -> None:
     if _MULTIRUN & set(args):  # argparse takes no flag between overrides: put it first
         args = ["--multirun"] + [a for a in args if a not in _MULTIRUN]
     sys.argv = [sys.argv[0]] + args
+    from .study import register_sweeper
+
+    register_sweeper()   # hydra/sweeper=study (experiment=study)
     _app()
 
 

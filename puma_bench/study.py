@@ -39,6 +39,8 @@ def study_jobs(params: Mapping[str, Any] | None, arms: Mapping[str, Mapping[str,
     seen, jobs = set(), []
     base = [f"{k}={v}" for k, v in (params or {}).items()]
     for name, arm in arms.items():
+        if not arm:          # an arm set to null (e.g. by study_smoke) is switched off
+            continue
         items = arm_overrides(arm, arguments)
         given = {_key(a) for a in items}
         conf = [b for b in base if _key(b) not in given] + items
@@ -155,3 +157,12 @@ class StudyOutputs(Callback):
         block = OmegaConf.to_container(config.get("study") or {}, resolve=True)
         out = Path(block.get("report") or sweep / "report.md")
         print(f"report: {write_study_report([sweep], out, block, validity=bool(block.get('validity', True)), simulate=bool(block.get('simulate', True)))}")
+
+
+def register_sweeper() -> None:
+    """Make ``hydra/sweeper=study`` instantiable: Hydra accepts sweepers only from the
+    ``hydra_plugins`` namespace and finds them by scanning it, which misses an editable install."""
+    from hydra.core.plugins import Plugins
+    from hydra_plugins.puma_bench_study import StudySweeper as Registered
+
+    Plugins.instance().register(Registered)
