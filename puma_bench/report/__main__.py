@@ -38,9 +38,15 @@ def main(argv=None) -> int:
         if not p.exists():
             ap.error(f"no such folder: {p}")
     command = "python -m puma_bench.report " + " ".join(shlex.quote(x) for x in argv)
-    out = build_report(a.paths, a.out, compare=tuple(x for x in a.compare.split(",") if x), baseline=baseline,
-                       hv_method=a.hv_method, exact_max=a.exact_max, mc_samples=a.mc_samples, mc_seed=a.mc_seed,
-                       simulate=not a.no_simulate, min_runs=a.min_runs, command=command)
+    from .pooling import PoolingError
+
+    try:
+        out = build_report(a.paths, a.out, compare=tuple(x for x in a.compare.split(",") if x), baseline=baseline,
+                           hv_method=a.hv_method, exact_max=a.exact_max, mc_samples=a.mc_samples, mc_seed=a.mc_seed,
+                           simulate=not a.no_simulate, min_runs=a.min_runs, command=command)
+    except PoolingError as err:   # raised before the report writes anything
+        print(f"puma_bench.report: error: {err}", file=sys.stderr)
+        return 2
     print(out)
     return 0
 

@@ -17,6 +17,7 @@ from ..metrics import best_compromise
 from . import indicators as ind
 from . import statistics as st
 from .loading import GROUP_FACTORS, Run
+from .pooling import check_pooling
 
 BUDGET_FRACTIONS = (0.10, 0.25, 0.50, 1.00)
 TARGET_FRACTIONS = (0.5, 0.8, 0.9, 0.95, 0.98, 0.99)
@@ -317,10 +318,13 @@ def _friedman_cell_blocks(sec, factor, levels, cell_d, by_level, opts) -> Friedm
 
 def analyse(runs: list[Run], opts: Options) -> list[Section]:
     """Sections (scenario, robot, n_obj) with all indicators; Holm over every comparison of the report."""
+    pool_notes = check_pooling(runs, opts.group_by)   # raises PoolingError naming the differing keys
     by_key: dict = {}
     for r in runs:
         by_key.setdefault((r.scenario, r.robot, r.n_obj), []).append(r)
     sections = [build_section(k, by_key[k], opts) for k in sorted(by_key, key=_sort_key)]
+    if sections and pool_notes:
+        sections[0].notes += pool_notes
     tested = [c for s in sections for c in s.comparisons if c.tested]
     for c, padj in zip(tested, st.holm([c.p for c in tested])):
         c.p_holm = float(padj)

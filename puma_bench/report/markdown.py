@@ -16,6 +16,7 @@ from . import statistics as st
 from . import suite
 from .. import schema
 from ..provenance import git_commit, package_versions
+from .indicators import REFERENCE
 from .loading import load_runs
 
 REPORT_PACKAGES = ("puma-bench", "numpy", "scipy", "pandas", "pyarrow", "pymoo", "moocore", "matplotlib", "numba", "pin")
@@ -600,23 +601,26 @@ def _footer(sections, runs, command: str, opts) -> list[str]:
 
 def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_method: str = "auto",
                  exact_max: int = 100, mc_samples: int = 2 ** 17, mc_seed: int = 0, simulate: bool = True,
-                 min_runs: int = st.MIN_RUNS, command: str | None = None, title: str | None = None) -> Path:
+                 min_runs: int = st.MIN_RUNS, command: str | None = None, title: str | None = None,
+                 preamble: str = "", fixed_baselines: dict | None = None, grid: bool = False,
+                 equivalence_margin: float = 0.06) -> Path:
     """Read every run below ``paths`` and write ``out`` (markdown), ``<stem>_files/`` (PNGs) and
     ``<stem>.csv`` (long format: run x indicator x budget) beside it. Returns the markdown path.
 
     ``out`` defaults to ``<first path>/report.md``. ``compare`` = grouping factors compared pairwise
     (groups differing only in that factor); ``baseline`` = {factor: level} put second in every pair
-    (default sbx_pm for operators). See :mod:`puma_bench.report` for the rules."""
+    (default sbx_pm for operators). See :mod:`puma_bench.report` for the rules.
+
+    Study extras: ``preamble`` (markdown put first, e.g. the validity check), ``fixed_baselines``
+    ({(scenario, robot): {label: (n_obj,) objectives}}: HV on each section's normalisation, in the
+    first section and in the CSV as algorithm = label), ``grid`` (the pop x gen grid view of
+    :mod:`.grid`, TOST at ``equivalence_margin``)."""
     t_start = time.perf_counter()
     paths = [Path(p) for p in (paths if isinstance(paths, (list, tuple)) else [paths])]
     out = Path(out) if out is not None else paths[0] / "report.md"
     if out.suffix != ".md":
         out = out.with_suffix(".md")
-    out.parent.mkdir(parents=True, exist_ok=True)
     files_dir = out.parent / f"{out.stem}_files"
-    files_dir.mkdir(parents=True, exist_ok=True)
-    for old in files_dir.glob("*.png"):
-        old.unlink()
     rel = files_dir.name
     opts = an.Options(compare=tuple(compare), hv_method=hv_method, exact_max=exact_max, mc_samples=mc_samples,
                       mc_seed=mc_seed, simulate=simulate, min_runs=min_runs)
@@ -636,7 +640,27 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     t0 = time.perf_counter()
     sections = an.analyse(runs, opts)
     timings["indicators and statistics"] = time.perf_counter() - t0
+    # only now, after the runs passed every check (e.g. the pooling rule), is anything written
+    out.parent.mkdir(parents=True, exist_ok=True)
+    files_dir.mkdir(parents=True, exist_ok=True)
+    for old in files_dir.glob("*.png"):
+        old.unlink()
 
+    first, grid_df = [], None
+    if preamble:
+        first.append(preamble)
+    fixed_rows = _fixed_rows(sections, fixed_baselines or {})
+    if fixed_rows:
+        first.append("## Fixed-point baselines (HV on each section's common normalisation)\n")
+        first.append(table(["problem", "baseline", "HV (one point)", "best run's archive HV", "runs whose archive HV "
+                            "exceeds it"], [[r["problem"], r["algorithm"], f(r["value"]), f(r["best"]),
+                                            f"{r['beaten_by']} of {r['n_runs']}"] for r in fixed_rows]))
+    if grid:
+        from . import grid as gr
+
+        grid_df = gr.grid_table(sections, baseline=opts.baseline.get("operators", "sbx_pm"),
+                                margin=equivalence_margin, min_runs=min_runs)
+        first += _grid_md(grid_df, files_dir, rel, equivalence_margin)
     body = []
     for sec in sections:
         body += _section_md(sec, files_dir, rel, opts, timings)
@@ -649,6 +673,11 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
 
     t0 = time.perf_counter()
     df, dropped = long_table(sections)
+    if fixed_rows:
+        df = pd.concat([df, pd.DataFrame([{k: v for k, v in r.items() if k not in ("best", "beaten_by", "n_runs")}
+                                          for r in fixed_rows])], ignore_index=True)
+    if grid_df is not None and not grid_df.empty:
+        grid_df.to_csv(out.with_name(out.stem + "_grid.csv"), index=False)
     csv = out.with_suffix(".csv")
     df.to_csv(csv, index=False)
     timings["csv"] = time.perf_counter() - t0
@@ -657,6 +686,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
          f"Generated {_dt.datetime.now().isoformat(timespec='seconds')} by `puma_bench.report`.\n",
          f"## Headline: {_headline_question(opts)}\n"]
     H += _headline(sections, opts)
+    H += [""] + first
     top = suite.headline_cell(cells)
     if top is not None:
         H.append(f"- **Suite**: {suite_headline(top)[:-1]} (details: *Suite summary across problems*).")
@@ -678,3 +708,60 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     F += _footer(sections, runs, command, opts)
     out.write_text("\n".join(H + [""] + body + F) + "\n")
     return out
+
+
+def _fixed_rows(sections, fixed: dict) -> list[dict]:
+    """Rows of the long table for the fixed gain vectors: HV of the single point on the section's
+    normalisation (exact: one box), budget 1 evaluation, algorithm = the baseline's label."""
+    rows = []
+    for sec in sections:
+        pts = fixed.get((sec.scenario, sec.robot)) or {}
+        if sec.norm is None or sec.norm.k == 0:
+            continue
+        for label, F in pts.items():
+            F = np.asarray(F, float)[None]
+            if F.shape[1] != sec.n_obj or not np.isfinite(F).all():
+                continue
+            Z = sec.norm.transform(F)
+            hv = float(np.prod(np.clip(REFERENCE - Z[0], 0.0, None)))   # one point: one box up to the reference
+            archive = [r.hv_archive for r in sec.results]
+            rows.append({"problem": sec.name, "scenario": sec.scenario, "robot": sec.robot, "n_obj": sec.n_obj,
+                         "backend": "fixed", "algorithm": label, "operators": "none", "pop_size": 1, "n_gen": 0,
+                         "seed": -1, "run": "", "hv_method": "exact", "indicator": "hv_archive", "budget": 1,
+                         "budget_label": "fixed point", "value": hv, "se": 0.0,
+                         "best": max(archive) if archive else float("nan"),
+                         "beaten_by": int(sum(a > hv for a in archive)), "n_runs": len(archive)})
+    return rows
+
+
+def _grid_md(df, files_dir: Path, rel: str, margin: float) -> list[str]:
+    """The grid view: the answer in sentences, heatmaps and the table (one Holm family per
+    problem x algorithm x family x indicator)."""
+    from . import grid as gr
+
+    L = ["## Where does each family win? (pop × gen grid)\n"]
+    L += gr.winner_sentences(df) + [""]
+    if df is None or df.empty:
+        return L
+    L.append(f"Per cell: two-sided rank sum, Holm over the cells of one family pair and indicator (m in the "
+             f"table), A12 with a 95 % bootstrap interval; ▲/▼ = significant after Holm, = otherwise; "
+             f"*equivalent* only where TOST on A12 (margin ±{margin}) rejects both one-sided nulls at 0.05 — "
+             f"a non-significant difference alone is reported as undecided. Full table: "
+             f"[grid CSV]({rel.replace('_files', '')}_grid.csv).\n")
+    for (prob, algo, fam), _ in df.groupby(["problem", "algorithm", "family"], sort=True):
+        for ind in gr.INDICATORS:
+            name = _slug(f"grid_{prob}_{algo}_{fam}_{ind}") + ".png"
+            p = gr.heatmap(df, files_dir / name, prob, algo, fam, ind)
+            if p is not None:
+                L.append(f"![A12 grid {fam} {ind}]({rel}/{name})\n")
+    rows = []
+    for _, r in df.iterrows():
+        rows.append([r["problem"], r["algorithm"], r["family"], f"{r['pop_size']}×{r['n_gen']}", r["evaluations"],
+                     gr.INDICATORS[r["indicator"]], f"{r['n_a']}/{r['n_b']}", f(r["median_a"]), f(r["median_b"]),
+                     f"{r['a12']:.2f}" + (f" [{r['a12_lo']:.2f}, {r['a12_hi']:.2f}]" if np.isfinite(r["a12_lo"]) else ""),
+                     fp(r["p_holm"]) if np.isfinite(r["p_holm"]) else "not tested", r["mark"],
+                     ("yes" if r["equivalent"] else "no") + (f" (p {fp(r['tost_p'])})" if np.isfinite(r["tost_p"]) else ""),
+                     (f"{r['vs_random_a12']:.2f} {r['vs_random_mark']}" if np.isfinite(r["vs_random_a12"]) else "—")])
+    L.append(table(["problem", "algorithm", "family", "cell", "evals", "indicator", "n", "median", "median base",
+                    "A12 [95% CI]", "Holm p", "", "TOST equiv.", "A12 vs random"], rows))
+    return L

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import yaml
 
 from .. import results, schema
 from ..metrics import hypervolume
@@ -49,9 +50,11 @@ def write_run(path, *, archive_F, found_at=None, population_F=None, scenario: st
               backend: str = "pymoo", pop_size: int = 10, n_gen: int = 5, seed: int = 0,
               n_evals: int | None = None, wall_time: float = 1.0, diverged=None, archive_X=None,
               population_X=None, status: str | None = "complete", error: dict | None = None,
-              summary_extra: dict | None = None, write_history: bool = True) -> Path:
+              summary_extra: dict | None = None, write_history: bool = True,
+              config_extra: dict | None = None) -> Path:
     """Write one run folder. ``status=None`` writes no summary.json (an incomplete run); ``error``
-    writes error.json ({type, message, traceback})."""
+    writes error.json ({type, message, traceback}). ``config_extra``: more keys of .hydra/config.yaml
+    (merged into the groups it names)."""
     path = Path(path)
     (path / ".hydra").mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed + 12345)
@@ -98,9 +101,14 @@ def write_run(path, *, archive_F, found_at=None, population_F=None, scenario: st
             rows.append(row)
         history = pd.DataFrame(rows)
 
-    cfg = (f"seed: {seed}\nscenario:\n  name: {scenario}\nrobot:\n  name: {robot}\nalgorithm:\n  name: {algorithm}\n"
-           f"pop_size: {pop_size}\nn_gen: {n_gen}\noperators:\n  name: {operators}\nbackend:\n  name: {backend}\n")
-    (path / ".hydra" / "config.yaml").write_text(cfg)
+    cfg = {"seed": seed, "scenario": {"name": scenario}, "robot": {"name": robot}, "algorithm": {"name": algorithm},
+           "pop_size": pop_size, "n_gen": n_gen, "operators": {"name": operators}, "backend": {"name": backend}}
+    for key, value in (config_extra or {}).items():   # e.g. {"operators": {"repair": "reflect"}}
+        if isinstance(value, dict) and isinstance(cfg.get(key), dict):
+            cfg[key] = {**cfg[key], **value}
+        else:
+            cfg[key] = value
+    (path / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     (path / ".hydra" / "overrides.yaml").write_text(f"- operators={operators}\n- seed={seed}\n")
     if error is not None:
         results.write_json(error, path / schema.ERROR)

@@ -1,0 +1,104 @@
+"""Grouping never pools different configs: every config key that differs between the runs of a
+report is a factor of the report, or the report refuses to pool (naming the keys).
+
+Each run's ``.hydra/config.yaml`` is flattened to dotted keys. Within one section (scenario x robot
+x n_obj) and one group (the grouping factors' values), every key must be equal, the seed aside.
+Across the groups of a section, a key may differ only if it belongs to a factor: ``operators.*``,
+``algorithm.*``, ``backend.*`` (the group's settings, named by the factor's level), ``pop_size``,
+``n_gen``; ``robot.*`` and ``scenario.*`` define the section itself. Keys that cannot change a
+result are not compared: the seed (the replicate), ``tracking.*`` (what is recorded),
+``print_every`` and ``output_root`` (console, folder), ``num_threads`` (same bits, tested),
+``experiment_name`` (a name), ``study.*`` (the report's own settings) and Hydra's ``hydra.*``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+IGNORED_PREFIXES = ("seed", "tracking", "print_every", "output_root", "num_threads", "experiment_name", "study",
+                    "hydra")
+FACTOR_PREFIXES = {"operators": "operators", "algorithm": "algorithm", "backend": "backend", "pop_size": "pop_size",
+                   "n_gen": "n_gen"}
+SECTION_PREFIXES = ("robot", "scenario")
+
+
+class PoolingError(ValueError):
+    """Runs that would be pooled differ in config keys that are not factors of the report."""
+
+
+def flatten(d, prefix: str = "") -> dict:
+    out = {}
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out.update(flatten(v, f"{prefix}{k}."))
+        return out
+    return {prefix[:-1]: repr(d)}
+
+
+def _under(key: str, prefixes) -> bool:
+    return any(key == p or key.startswith(p + ".") for p in prefixes)
+
+
+def run_config(path: Path) -> dict | None:
+    """The run's flattened ``.hydra/config.yaml`` (None if it has none or it is unreadable)."""
+    f = Path(path) / ".hydra" / "config.yaml"
+    try:
+        d = yaml.safe_load(f.read_text())
+    except (OSError, yaml.YAMLError):
+        return None
+    if not isinstance(d, dict):
+        return None
+    return {k: v for k, v in flatten(d).items() if not _under(k, IGNORED_PREFIXES)}
+
+
+def _differing(configs: list[dict]) -> set[str]:
+    keys = set().union(*configs) if configs else set()
+    return {k for k in keys if len({c.get(k, "<absent>") for c in configs}) > 1}
+
+
+def check_pooling(runs, factors) -> list[str]:
+    """Raise :class:`PoolingError` naming every key that differs where it may not; returns notes
+    (runs without a config file, which cannot be checked)."""
+    notes, problems = [], []
+    allowed = [FACTOR_PREFIXES[f] for f in factors if f in FACTOR_PREFIXES]
+    sections: dict = {}
+    for r in runs:
+        sections.setdefault((r.scenario, r.robot, r.n_obj), []).append(r)
+    for skey, members in sections.items():
+        cfgs = {}
+        for r in members:
+            c = run_config(r.path)
+            if c is None:
+                notes.append(f"run `{r.path.name}` has no readable .hydra/config.yaml: its config could not be checked")
+            else:
+                cfgs[r.path] = c
+        groups: dict = {}
+        for r in members:
+            if r.path in cfgs:
+                groups.setdefault(r.group_key(factors), []).append(cfgs[r.path])
+        for gkey, cs in groups.items():
+            bad = sorted(_differing(cs))
+            if bad:
+                problems.append(f"{skey[0]}/{skey[1]} group {dict(zip(factors, gkey))}: {', '.join(bad)}")
+        for f in factors:   # a factor's own settings are named by its level: fixed within each level
+            if f not in FACTOR_PREFIXES or FACTOR_PREFIXES[f] in ("pop_size", "n_gen"):
+                continue
+            by_level: dict = {}
+            for r in members:
+                if r.path in cfgs:
+                    by_level.setdefault(r.get(f), []).append(cfgs[r.path])
+            for level, cs in by_level.items():
+                bad = sorted(k for k in _differing(cs) if _under(k, [FACTOR_PREFIXES[f]]))
+                if bad:
+                    problems.append(f"{skey[0]}/{skey[1]} {f}={level}: {', '.join(bad)}")
+        across = sorted(k for k in _differing(list(cfgs.values()))
+                        if not _under(k, allowed) and not _under(k, SECTION_PREFIXES))
+        if across:
+            problems.append(f"{skey[0]}/{skey[1]} across groups: {', '.join(across)}")
+    if problems:
+        raise PoolingError("refusing to pool runs whose configs differ in keys that are not factors of the report "
+                           f"({', '.join(factors)}): " + "; ".join(problems)
+                           + ". Report them separately or make the key a factor.")
+    return notes
