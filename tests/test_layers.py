@@ -22,7 +22,7 @@ LAYERS = [
     ("run", ["metrics", "results", "run"]),
     ("tracking", ["tracking."]),
     ("report", ["report."]),
-    ("app", ["config", "callbacks", "__main__", "bench", "validity"]),
+    ("app", ["config", "callbacks", "__main__", "bench", "validity", "study"]),
 ]
 
 # Known exceptions to the rule (none; an entry here needs a comment saying why).
