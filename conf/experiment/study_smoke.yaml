@@ -1,7 +1,7 @@
 # @package _global_
 # The study's machinery at toy size, for the tests: 2 x 2 cells x 3 families x 3 seeds, NSGA-III at
 # one cell, random search in every cell, the fixed baselines; no validity check (it costs a minute).
-# 12 + 3 + 4 = 19... see the arms; evaluations: pop x (n_gen + 1) <= 8 x 3 = 24 per run.
+# 36 grid + 6 NSGA-III + 12 random-search runs = 54; evaluations pop x (n_gen + 1) <= 8 x 3 = 24 per run.
 defaults:
   - study
   - _self_
