@@ -17,12 +17,12 @@ LAYERS = [
     ("base", ["paths", "provenance", "schema", "pareto"]),
     ("model", ["robots", "trajectory", "stability", "scenario"]),
     ("dynamics", ["simulation", "kernel"]),
-    ("problem", ["interfaces", "problem", "puma_bench"]),
+    ("problem", ["interfaces", "problem"]),
     ("backends", ["operators", "backends."]),
-    ("run", ["metrics", "results", "run"]),
+    ("run", ["metrics", "results", "run", "tuning"]),
     ("tracking", ["tracking."]),
     ("report", ["report."]),
-    ("app", ["config", "callbacks", "__main__", "bench", "validity", "study"]),
+    ("app", ["config", "console", "runs", "callbacks", "__main__", "bench", "validity", "study", "puma_bench"]),
 ]
 
 # Known exceptions to the rule (none; an entry here needs a comment saying why).
