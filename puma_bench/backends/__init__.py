@@ -19,6 +19,7 @@ _BUILTIN = {
     "pymoo": "puma_bench.backends.pymoo_backend:PymooBackend",
     "deap": "puma_bench.backends.deap_backend:DeapBackend",
     "optuna": "puma_bench.backends.optuna_backend:OptunaBackend",
+    "random": "puma_bench.backends.random_backend:RandomBackend",
 }
 
 
