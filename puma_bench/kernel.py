@@ -354,6 +354,8 @@ def _get21(W, i, l):
     return (W[_u(i + 0 * L + l)], W[_u(i + 1 * L + l)], W[_u(i + 2 * L + l)], W[_u(i + 3 * L + l)], W[_u(i + 4 * L + l)], W[_u(i + 5 * L + l)], W[_u(i + 6 * L + l)], W[_u(i + 7 * L + l)], W[_u(i + 8 * L + l)], W[_u(i + 9 * L + l)], W[_u(i + 10 * L + l)], W[_u(i + 11 * L + l)], W[_u(i + 12 * L + l)], W[_u(i + 13 * L + l)], W[_u(i + 14 * L + l)], W[_u(i + 15 * L + l)], W[_u(i + 16 * L + l)], W[_u(i + 17 * L + l)], W[_u(i + 18 * L + l)], W[_u(i + 19 * L + l)], W[_u(i + 20 * L + l)])
 
 
+# _setN/_getN are written out element by element on purpose (duplicates lists them as a pair): a
+# loop over a tuple with a loop variable stops LLVM vectorising the lane loops (module docstring).
 @njit(**_INL)
 def _set3(W, i, l, x):
     W[_u(i + 0 * L + l)] = x[0]
