@@ -75,9 +75,9 @@ def test_sweep_on_slurm_matches_the_basic_launcher_and_resumes(cluster, tmp_path
 
 def test_scancel_of_a_running_job_leaves_no_half_written_file(cluster, tmp_path):
     sweep = tmp_path / "cancel"
-    # job 0 is long (the victim), job 1 short; tracking on: run.rrd is streamed into a temp file
+    # job 0 is long (the victim: 1500 generations, long enough to be running when cancelled), job 1 short; tracking on: run.rrd is streamed into a temp file
     # the whole run, the likeliest half-written file
-    args = ["--multirun", "experiment=smoke", "pop_size=40", "n_gen=150,2", "seed=5", "print_every=10",
+    args = ["--multirun", "experiment=smoke", "pop_size=40", "n_gen=1500,2", "seed=5", "print_every=10",
             f"hydra.sweep.dir={sweep}"]
     cmd = [sys.executable, "-m", "puma_bench", f"output_root={tmp_path / 'out'}", *args, *SLURM]
     app = subprocess.Popen(cmd, cwd=tmp_path, env=cluster, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -114,7 +114,7 @@ def test_scancel_of_a_running_job_leaves_no_half_written_file(cluster, tmp_path)
     # what the killed job left: hydra's .hydra/ folder, its log and files under temporary names only
     names = {p.name for p in killed.iterdir() if p.is_file()}
     assert not names & {"summary.json", "run.rrd", *TABLES}, names
-    assert names and all(n.endswith(".tmp") or n.endswith(".log") for n in names), names
+    assert names and all(n.endswith((".tmp", ".log")) or n == ".puma_bench.lock" for n in names), names
     err = next((sweep / ".submitit").rglob(f"{victim}_*log.err")).read_text()
     assert "Bypassing signal SIGTERM" in err  # submitit ignores SIGTERM; Slurm's SIGKILL ends the job
     assert gone_after < KILL_WAIT + 30
@@ -122,6 +122,6 @@ def test_scancel_of_a_running_job_leaves_no_half_written_file(cluster, tmp_path)
     before = (done / "summary.json").stat().st_mtime_ns
     proc = run_app([*args, *SLURM], tmp_path, env=cluster, timeout=900)
     assert (done / "summary.json").stat().st_mtime_ns == before
-    assert read_summary(killed)["n_gen"] == 150, proc.stdout[-2000:]
+    assert read_summary(killed)["n_gen"] == 1500, proc.stdout[-2000:]
     assert not list(killed.glob(".*.tmp"))
-    assert len(pd.read_parquet(killed / "history.parquet")) == 151
+    assert len(pd.read_parquet(killed / "history.parquet")) == 1501

@@ -96,4 +96,7 @@ def test_summary_is_json_without_nan(tmp_path):
     X = np.full((2, 12), 50.0)
     run.generation(X, *run.evaluate(X))
     summary = run.finish()
-    assert json.loads((tmp_path / "r" / "summary.json").read_text()) == json.loads(json.dumps(summary))
+    written = json.loads((tmp_path / "r" / "summary.json").read_text())
+    files = written.pop("files")   # the writer adds each table's size and SHA-256 (puma_bench.results)
+    assert set(files) >= {"population.parquet", "archive.parquet"}
+    assert written == json.loads(json.dumps(summary))
