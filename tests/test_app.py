@@ -155,7 +155,9 @@ def test_help_is_short_and_names_every_group_option(tmp_path):
     proc = run_app(["--help"], tmp_path)
     lines = proc.stdout.splitlines()
     assert len(lines) < 80, len(lines)
-    for group in sorted(p.name for p in conf_dir().iterdir() if p.is_dir() and not p.name.startswith("_")):
+    # conf/hydra holds the study's sweeper config: Hydra's own group, listed by --hydra-help
+    for group in sorted(p.name for p in conf_dir().iterdir()
+                        if p.is_dir() and not p.name.startswith("_") and p.name != "hydra"):
         (line,) = [line for line in lines if line.startswith(f"{group}: ")]
         assert set(group_options(group)) <= set(line.split(": ", 1)[1].split(", ")), (group, line)
     for key in ("seed", "pop_size", "n_gen", "evaluator", "num_threads", "output_root", "archive_mc_samples",
@@ -176,7 +178,7 @@ def test_cfg_job_and_help_still_work(tmp_path):
     proc = run_app(["experiment=paper", "--cfg", "job"], tmp_path)
     assert "pop_size: 2" in proc.stdout and "n_gen: 3" in proc.stdout and "name: paper" in proc.stdout
     proc = run_app(["--help"], tmp_path)
-    assert "experiment: compare, paper, realvalued, sbx_pm, smoke, suite" in proc.stdout
+    assert "experiment: compare, paper, realvalued, sbx_pm, smoke, study, study_smoke, suite" in proc.stdout
     assert "robot: panda, puma560, ur10, ur5, z1" in proc.stdout
     assert not (tmp_path / "out").exists()
 

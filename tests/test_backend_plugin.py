@@ -87,7 +87,7 @@ def test_refusal_and_unknown_names_are_one_line(site, tmp_path):
     assert not any(tmp_path.iterdir())   # refused before anything was written
     proc = app(site, tmp_path, "backend=nope", "experiment=smoke")
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
-    assert "allowed: deap, optuna, pymoo, randomsearch" in proc.stderr
+    assert "allowed: deap, optuna, pymoo, random, randomsearch" in proc.stderr
 
 
 def test_no_file_of_puma_bench_names_the_example():

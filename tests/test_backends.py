@@ -92,7 +92,7 @@ def test_unsupported_combinations_are_refused_up_front(backend, kwargs, match):
 
 
 def test_unknown_backend():
-    with pytest.raises(ValueError, match="unknown backend 'jmetal'; allowed: deap, optuna, pymoo "):
+    with pytest.raises(ValueError, match="unknown backend 'jmetal'; allowed: deap, optuna, pymoo, random "):
         get_backend("jmetal")
 
 
@@ -103,9 +103,10 @@ def test_built_in_back_ends_are_entry_points_of_the_distribution():
            if ep.group == "puma_bench.backends"}
     assert eps == {"pymoo": "puma_bench.backends.pymoo_backend:PymooBackend",
                    "deap": "puma_bench.backends.deap_backend:DeapBackend",
-                   "optuna": "puma_bench.backends.optuna_backend:OptunaBackend"}
+                   "optuna": "puma_bench.backends.optuna_backend:OptunaBackend",
+                   "random": "puma_bench.backends.random_backend:RandomBackend"}
     assert {name: type(get_backend(name)).__name__ for name in eps} == {
-        "pymoo": "PymooBackend", "deap": "DeapBackend", "optuna": "OptunaBackend"}
+        "pymoo": "PymooBackend", "deap": "DeapBackend", "optuna": "OptunaBackend", "random": "RandomBackend"}
 
 
 @pytest.mark.parametrize("backend", ["pymoo", "deap"])
