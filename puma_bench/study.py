@@ -60,6 +60,12 @@ class StudySweeper(BasicSweeper):
         super().__init__(max_batch_size=max_batch_size, params=params)
         self.arms = dict(arms or {})
 
+    def setup(self, *, hydra_context: Any, task_function: Any, config: DictConfig) -> None:
+        from .compose_cache import install
+
+        install(hydra_context)   # one compose per config class, not per job (puma_bench.compose_cache)
+        super().setup(hydra_context=hydra_context, task_function=task_function, config=config)
+
     def sweep(self, arguments: list[str]) -> Any:
         if not self.arms:
             return super().sweep(arguments)
@@ -132,6 +138,20 @@ def write_study_report(paths, out, cfg: Mapping[str, Any] | None = None, *, vali
                f"{power}: the smallest p must pass alpha/m = {alpha / m:.4g}, which needs **n = {n_need} runs per "
                f"group** (simulated power {pw:.3f}, `puma_bench.report.power.seeds_for_power`); at least 30 "
                f"(Arcuri & Briand). Seeds present: {len(seeds)} distinct.\n")
+    if seeds and len(seeds) < n_need:
+        import numpy as _np
+
+        from .report.power import rank_sum_power
+
+        k = len(seeds)
+        at = rank_sum_power(k, a12, alpha, m=m, rng=_np.random.default_rng([0, k]))
+        reach = next((a for a in _np.arange(a12, 0.99, 0.01)
+                      if rank_sum_power(k, float(a), alpha, m=m, rng=_np.random.default_rng([0, k])) >= power), None)
+        pre.append(f"**With the {k} seeds run here the design is below that target**: the simulated power at "
+                   f"A12 = {a12} is {at:.2f}" + ("" if reach is None else
+                   f"; power {power} is reached from A12 = {reach:.2f} (or {1 - reach:.2f}) on") +
+                   ". A significant result holds as it stands; a non-significant one is weaker evidence, and "
+                   "is never read as 'level' (the equivalence test decides that).\n")
     if validity:
         from .validity import check_validity, validity_section
 

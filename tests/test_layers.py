@@ -22,7 +22,7 @@ LAYERS = [
     ("run", ["metrics", "results", "run", "tuning"]),
     ("tracking", ["tracking."]),
     ("report", ["report."]),
-    ("app", ["config", "console", "runs", "callbacks", "__main__", "bench", "validity", "study", "folders",
+    ("app", ["config", "console", "runs", "callbacks", "__main__", "bench", "validity", "study", "compose_cache", "folders",
              "preflight", "lifecycle", "threads", "puma_bench"]),
 ]
 

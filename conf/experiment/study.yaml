@@ -4,37 +4,36 @@
 # reports/study.md + reports/study.csv (one long table, baselines included).
 #
 # Arms (the union of Cartesian products, puma_bench.study.StudySweeper), PUMA 560, realistic:
-#   grid     NSGA-II x {realvalued, realvalued_line, sbx_pm} x pop {20,50,100,200} x n_gen {25,50,100,200}
-#   manyobj  NSGA-III and AGE-MOEA x the 3 families at the default cell 100 x 100
+#   grid     NSGA-II x {realvalued, realvalued_line, sbx_pm} x pop {8,16,32,64} x n_gen {8,16,32,64}
+#   manyobj  NSGA-III and AGE-MOEA x the 3 families at the study's default cell 32 x 32 (the grid's centre)
 #   random   random search (backend=random algorithm=random) in every grid cell, equal evaluations
-#   suite    NSGA-II x the 3 families x every arm of conf/robot at 40 x 50
+#   suite    NSGA-II x the 3 families x every arm of conf/robot at 32 x 32
 #   fixed-point baselines (best uniform gain vector, the paper's Table 1): evaluated once per problem by
 #            the report (puma_bench.study.fixed_baselines), rows of the same long table.
 #
-# Seeds (power calculation, puma_bench.report.power.seeds_for_power, 4,000 simulated replicates per n):
-#   two-sided Wilcoxon rank-sum, Holm over the m = 16 tests of one question (one indicator, one pair
-#   of families, every pop x gen cell); Holm's first step is alpha/m = 0.05/16 = 0.003125; large
-#   effect A12 = 0.71 (normal shift delta = sqrt2 * Phi^-1(0.71) = 0.783 sd); power 0.8
-#   -> n = 53 per group (simulated power 0.812; normal approximation / ARE 3/pi: 49.3). m = 6: 44,
-#   m = 3: 38; at n = 30 and m = 16 the power is only 0.43. Arcuri & Briand's minimum: 30.
-#   -> 53 seeds for every MOEA arm; random search and the suite 30 (random search's deficit is far
-#   beyond A12 = 0.71: tests/test_backends.py; the suite's test is per arm with Holm over 5 arms x 2
-#   pairs = 10, n = 30 gives power 0.72 there -- stated in the report, not hidden).
+# Seeds: 30 in every arm (Arcuri & Briand's minimum). The power calculation
+# (puma_bench.report.power.seeds_for_power, 4,000 simulated replicates per n): two-sided Wilcoxon
+# rank-sum, Holm over the m = 16 tests of one question (one indicator, one pair of families, every
+# pop x gen cell), first step alpha/m = 0.003125, power 0.8: A12 = 0.71 needs n = 53 (power at n = 30:
+# 0.43); n = 30 reaches power 0.8 from A12 = 0.78 (or 0.22) on. The report's design section states both.
+# Why not 53: the budget below. A significant result at n = 30 is as valid; a non-significant one
+# says less, and the report never reads it as "level" (TOST decides equivalence).
 #
-# Budget (evaluations = pop_size x (n_gen + 1); ~15,000 simulations/s on the 2 cores, 2 joblib workers
-# of 1 thread each; realistic simulations cost about the same as the former scenario):
-#   grid per seed and family: sum(pop) x sum(n_gen + 1) = 370 x 379 = 140,230 evaluations
-#   grid     3 families x 53 seeds x 140,230            = 22,296,570
-#   manyobj  2 algorithms x 3 families x 53 x 10,100    =  3,211,800
-#   random   30 seeds x 140,230                         =  4,206,900
-#   suite    5 arms x 3 families x 30 x 2,040           =    918,000
-#   total 30,633,270 simulations / 15,000 per s = 2,042 s = 34.0 min of simulation, leaving 11 min of
-#   the 45 for optimiser overhead, per-run start-up and the report. 2,544 + 318 + 480 + 450 = 3,792 runs.
-#   The minimum the issue asks (16 cells x 3 families x 30 seeds = 12.6 M evaluations, 14.0 min) fits
-#   easily; the full power (53 seeds) fits only if the overhead stays below ~30 %: measure it on the
-#   first cells (`wall_time` vs `eval_time` in each summary.json). If it does not fit, keep the 16
-#   cells and the 53 seeds on the diagonal-adjacent pair real-valued vs SBX/PM and cut realvalued_line
-#   to 30 seeds (-3.2 M), and say so in the report.
+# Budget, measured on this 2-core machine on 2026-12-16 (a slower day than the README's speed table:
+# the kernel ran 2,533 simulations/s on one thread at N = 100, 3,376 on two): a 40-run probe of the
+# grid (tracking off, joblib, 2 workers) ran 1,770 simulations/s over the whole sweep, with about
+# 0.8 s per job outside the run (Hydra's job set-up, the results files with their fsync) and ~15-20 ms
+# of optimiser and indicator work per generation. Evaluations per run: pop_size x (n_gen + 1).
+#   grid     3 families x 30 seeds x sum(pop) x sum(n_gen + 1) = 90 x 120 x 124 = 1,339,200
+#   random   30 seeds x 14,880                                                 =   446,400
+#   manyobj  2 algorithms x 3 families x 30 x 1,056                            =   190,080
+#   suite    5 arms x 3 families x 30 x 1,056                                  =   475,200
+#   2,451,000 simulations, 1,440 + 480 + 180 + 450 = 2,550 runs: ~23 min of simulation and optimiser
+#   work and ~17 min of per-job cost on two workers, plus the validity check and the report.
+# The issue's example grid (pop 20-200 x n_gen 25-200, 140,230 evaluations per seed and family) and
+# 53 seeds would take about 7 hours here: this grid keeps 16 cells, their 8 x 8 spread of budgets
+# (72 to 4,160 evaluations) and the equal-budget diagonals, at the small budgets the paper's own run
+# (pop 2, 3 generations) sits below.
 defaults:
   - override /algorithm: nsga2
   - override /scenario: realistic
@@ -59,31 +58,37 @@ hydra:
   sweep:
     dir: ${output_root}/study        # fixed: the same command resumes into it
     subdir: ${hydra.job.override_dirname}   # named by the overrides, not by a job number, so edits keep finished runs
+  job:
+    config:
+      override_dirname:
+        # the same run whatever the report options or folders: they do not name its folder (a path
+        # value would nest folders)
+        exclude_keys: [experiment, study.report, study.validity, study.simulate, output_root, print_every]
   callbacks:
     sweep_outputs:
       _target_: puma_bench.study.StudyOutputs
   sweeper:
     params:
-      seed: range(0,53)
+      seed: range(0,30)
     arms:
       grid:
         operators: realvalued,realvalued_line,sbx_pm
-        pop_size: 20,50,100,200
-        n_gen: 25,50,100,200
+        pop_size: 8,16,32,64
+        n_gen: 8,16,32,64
       manyobj:
         algorithm: nsga3,agemoea
         operators: realvalued,realvalued_line,sbx_pm
-        pop_size: 100
-        n_gen: 100
+        pop_size: 32
+        n_gen: 32
       random:
         backend: random
         algorithm: random
-        pop_size: 20,50,100,200
-        n_gen: 25,50,100,200
+        pop_size: 8,16,32,64
+        n_gen: 8,16,32,64
         seed: range(0,30)
       suite:
         operators: realvalued,realvalued_line,sbx_pm
         robot: puma560,ur5,ur10,panda,z1
-        pop_size: 40
-        n_gen: 50
+        pop_size: 32
+        n_gen: 32
         seed: range(0,30)
