@@ -186,3 +186,29 @@ def register_sweeper() -> None:
     from hydra_plugins.puma_bench_study import StudySweeper as Registered
 
     Plugins.instance().register(Registered)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m puma_bench.study [SWEEP] [--out FILE]``: rewrite the study report from a finished
+    study folder (its ``multirun.yaml`` gives the study block), without starting or checking a job."""
+    import argparse
+    import sys
+
+    ap = argparse.ArgumentParser(prog="python -m puma_bench.study",
+                                 description="Rewrite the study report from a finished study folder; no run is started.")
+    ap.add_argument("sweep", nargs="?", default="experiments/study", help="the study folder [experiments/study]")
+    ap.add_argument("--out", default=None, help="the report (default: the study's study.report)")
+    a = ap.parse_args(argv)
+    sweep = Path(a.sweep)
+    if not (sweep / "multirun.yaml").is_file():
+        print(f"puma_bench.study: error: {sweep}/multirun.yaml not found: not a study folder "
+              "(run `python -m puma_bench experiment=study` first)", file=sys.stderr)
+        return 2
+    block = OmegaConf.to_container(OmegaConf.load(sweep / "multirun.yaml").get("study") or {}, resolve=False)
+    out = Path(a.out or block.get("report") or sweep / "report.md")
+    print(f"report: {write_study_report([sweep], out, block, validity=bool(block.get('validity', True)), simulate=bool(block.get('simulate', True)))}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

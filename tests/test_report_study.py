@@ -88,6 +88,26 @@ def test_winner_sentences_and_heatmap(tmp_path):
     assert p.is_file() and p.stat().st_size > 5000
 
 
+def test_headline_cites_the_grid_rows_and_both_indicators(tmp_path):
+    secs = an.analyse(_grid_runs(tmp_path / "runs"), an.Options(simulate=False))
+    df = gr.grid_table(secs).reset_index(drop=True)
+    lines = gr.headline(df)
+    text = "\n".join(lines)
+    assert "archive HV: `realvalued` wins 1 of 2 cells, `sbx_pm` 0" in text
+    assert "The two indicators agree in every cell." in text
+    (row44,) = [ln for ln in lines if ln.startswith("| 4×4 |")]
+    i = int(df.index[(df.n_gen == 4) & (df.indicator == "hv_archive")][0]) + 1
+    assert f"**realvalued** (A12 1.00 [1.00, 1.00], Holm p {df.loc[i - 1, 'p_holm']:.2g}; row {i})" in row44
+    assert "| 1.00 ▲ |" in row44                         # random search beaten in that cell
+    (row48,) = [ln for ln in lines if ln.startswith("| 4×8 |")]
+    assert row48.count("undecided") == 2 and "level" not in text and "| — |" in row48
+    # one indicator significant, the other not: named as a disagreement, never as agreement
+    df2 = df.copy()
+    df2.loc[(df2.n_gen == 4) & (df2.indicator == "hv_population"), "mark"] = "="
+    t2 = "\n".join(gr.headline(df2))
+    assert "different verdicts in 1 of 2 cells (4×4)" in t2 and "| **no** |" in t2
+
+
 def test_refuses_to_pool_runs_that_differ_in_a_non_factor_key(tmp_path):
     _write(tmp_path, "a", 0.0, "realvalued", seed=0)
     _write(tmp_path, "b", 0.01, "realvalued", seed=1, config_extra={"operators": {"repair": "reflect"}})
@@ -156,3 +176,9 @@ def test_study_smoke_multirun_and_resume(tmp_path):
     res2 = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=1200)
     assert res2.returncode == 0
     assert res2.stdout.count("skipping") == len(runs) and "done:" not in res2.stdout
+    # the report alone, from the finished folder: the same grid table, no job started
+    res3 = subprocess.run([sys.executable, "-m", "puma_bench.study", str(sweep), "--out", str(tmp_path / "again.md")],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=1200)
+    assert res3.returncode == 0, res3.stderr[-2000:]
+    assert pd.read_csv(tmp_path / "again_grid.csv").equals(g)
+    assert "## Headline" in (tmp_path / "again.md").read_text() and "row " in (tmp_path / "again.md").read_text()

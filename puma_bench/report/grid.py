@@ -180,3 +180,58 @@ def heatmap(df: pd.DataFrame, path: Path, problem: str, algorithm: str, family: 
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _call(r) -> str:
+    """One cell and indicator: the winner after Holm (or why there is none), A12 and its interval, the row."""
+    v = _verdict(r)
+    who = {"win": f"**{r['family']}**", "loss": f"**{r['baseline']}**", "equivalent": "equivalent (TOST)",
+           "undecided": "undecided", "untested": "not tested"}[v]
+    if v == "untested":
+        return who
+    return (f"{who} (A12 {r['a12']:.2f} [{r['a12_lo']:.2f}, {r['a12_hi']:.2f}], Holm p {r['p_holm']:.2g}; "
+            f"row {int(r.name) + 1})")
+
+
+def headline(df: pd.DataFrame) -> list[str]:
+    """The study's headline, drawn from :func:`grid_table` only: per problem x algorithm x family, one
+    row per pop x gen cell with the winner on the archive HV and on the final-population HV (rows of
+    the grid table cited), whether the two indicators agree, and random search at equal evaluations.
+    A cell without a significant difference is "undecided", never "level"."""
+    if df is None or df.empty:
+        return ["No cell holds both a family and the baseline family: nothing to state."]
+    df = df.reset_index(drop=True)
+    out = []
+    for (prob, backend, algo, fam), g in df.groupby(["problem", "backend", "algorithm", "family"], sort=True):
+        base = g["baseline"].iloc[0]
+        rows, counts, disagree = [], {k: {"win": 0, "loss": 0} for k in INDICATORS}, []
+        for (pop, gen), c in g.groupby(["pop_size", "n_gen"], sort=True):
+            by = {r["indicator"]: r for _, r in c.iterrows()}
+            if set(by) != set(INDICATORS):
+                continue
+            v = {k: _verdict(by[k]) for k in INDICATORS}
+            for k in INDICATORS:
+                if v[k] in ("win", "loss"):
+                    counts[k][v[k]] += 1
+            agree = "yes" if v["hv_archive"] == v["hv_population"] else "**no**"
+            if agree != "yes":
+                disagree.append(f"{pop}×{gen}")
+            rnd = by["hv_archive"]
+            vs_random = (f"{rnd['vs_random_a12']:.2f} {rnd['vs_random_mark']}" if np.isfinite(rnd["vs_random_a12"])
+                         else "—")
+            rows.append(f"| {pop}×{gen} | {int(by['hv_archive']['evaluations'])} | {_call(by['hv_archive'])} | "
+                        f"{_call(by['hv_population'])} | {agree} | {vs_random} |")
+        if not rows:
+            continue
+        n = len(rows)
+        out.append(f"**{prob}, {algo} ({backend}): `{fam}` against `{base}`** — archive HV: `{fam}` wins "
+                   f"{counts['hv_archive']['win']} of {n} cells, `{base}` {counts['hv_archive']['loss']}; final-"
+                   f"population HV: `{fam}` wins {counts['hv_population']['win']}, `{base}` "
+                   f"{counts['hv_population']['loss']}; the rest undecided or equivalent. "
+                   + (f"The indicators give different verdicts in {len(disagree)} of {n} cells "
+                      f"({', '.join(disagree)})." if disagree else "The two indicators agree in every cell.") + "\n")
+        out.append("| cell (pop×gen) | evaluations | archive HV: winner | final-population HV: winner | agree | "
+                   f"`{fam}` vs random search (archive A12, Holm) |")
+        out.append("|---|---|---|---|---|---|")
+        out += rows + [""]
+    return out

@@ -658,7 +658,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     if grid:
         from . import grid as gr
 
-        grid_df = gr.grid_table(sections, baseline=opts.baseline.get("operators", "sbx_pm"),
+        grid_df = gr.grid_table(sections, baseline=opts.baseline.get("operators", "sbx_pm"),  # rows numbered from 0
                                 margin=equivalence_margin, min_runs=min_runs)
         first += _grid_md(grid_df, files_dir, rel, equivalence_margin)
     body = []
@@ -685,7 +685,15 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     H = [f"# {title or 'Hypervolume report'}: {', '.join(str(p) for p in paths)}\n",
          f"Generated {_dt.datetime.now().isoformat(timespec='seconds')} by `puma_bench.report`.\n",
          f"## Headline: {_headline_question(opts)}\n"]
-    H += _headline(sections, opts)
+    if grid_df is not None:   # the study: per cell, both indicators, from the grid table alone
+        from . import grid as gr
+
+        H.append("Each line below is a row of the grid table (*Where does each family win?*): two-sided rank sum, "
+                 "Holm over the cells of one family pair and indicator, A12 with a 95 % bootstrap interval; "
+                 "*undecided* = neither a significant difference nor TOST equivalence.\n")
+        H += gr.headline(grid_df)
+    else:
+        H += _headline(sections, opts)
     H += [""] + first
     top = suite.headline_cell(cells)
     if top is not None:

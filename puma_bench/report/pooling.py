@@ -45,7 +45,9 @@ def run_config(path: Path) -> dict | None:
     """The run's flattened ``.hydra/config.yaml`` (None if it has none or it is unreadable)."""
     f = Path(path) / ".hydra" / "config.yaml"
     try:
-        d = yaml.safe_load(f.read_text())
+        # libyaml's safe loader where PyYAML has it: the pure-Python one took ~0.15 s per run here (a
+        # 2,550-run study spent 6 min on it); the same documents, the same values
+        d = yaml.load(f.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except (OSError, yaml.YAMLError):
         return None
     if not isinstance(d, dict):
