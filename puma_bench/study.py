@@ -166,7 +166,8 @@ def write_study_report(paths, out, cfg: Mapping[str, Any] | None = None, *, vali
             pre.append(f"- fixed baselines of {robot} / {scenario} not computed: {err}")
     return build_report(list(paths), out, baseline={"operators": "sbx_pm"}, simulate=simulate,
                         preamble="\n".join(pre), fixed_baselines=fixed, grid=True,
-                        equivalence_margin=float(cfg.get("margin", 0.06)), title="The study")
+                        equivalence_margin=float(cfg.get("margin", 0.06)), title="The study",
+                        command="python -m puma_bench.study " + " ".join(str(p) for p in paths) + f" --out {out}")
 
 
 class StudyOutputs(Callback):
