@@ -288,7 +288,7 @@ def test_incomplete_runs_are_listed_and_skipped(tmp_path):
     assert by["failed"].error == "RuntimeError: boom: the kernel diverged"
     assert "status is 'failed'" in by["status_failed"].reason
     text = build_report([root], tmp_path / "r.md", simulate=False).read_text()
-    assert "**2 complete** and used, **5 incomplete or failed**" in text
+    assert "**2 complete** and used, **5 left out**" in text
     assert "RuntimeError: boom: the kernel diverged" in text and "`" + str(by["killed"].path) + "`" in text
 
 

@@ -25,7 +25,7 @@ def test_smoke_sweep_report(tmp_path):
                           capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     text = out.read_text()
-    assert "**10 complete** and used, **0 incomplete or failed**" in text
+    assert "**10 complete** and used, **0 left out**" in text
     assert "## Scenario `realistic`, robot `puma560`" in text
     assert "realvalued vs sbx_pm" in text and "not tested:" not in text.split("### Pairwise comparisons")[1].split("###")[0]
     assert "paper Table 1 (pinocchio)" in text and "Could not simulate" not in text

@@ -108,6 +108,18 @@ def test_headline_cites_the_grid_rows_and_both_indicators(tmp_path):
     assert "different verdicts in 1 of 2 cells (4×4)" in t2 and "| **no** |" in t2
 
 
+def test_a_run_listed_under_two_names_is_counted_once(tmp_path):
+    """Two folders with one config digest (seed included) are one run: the second is left out as a
+    duplicate, so a cell has n = 2, not 3 (a study's suite arm once repeated the grid's PUMA 560 cell)."""
+    _write(tmp_path, "a", 0.0, "realvalued", seed=0, summary_extra={"config_digest": "d0"})
+    _write(tmp_path, "b", 0.01, "realvalued", seed=1, summary_extra={"config_digest": "d1"})
+    _write(tmp_path, "c_same_as_a", 0.0, "realvalued", seed=0, summary_extra={"config_digest": "d0"})
+    runs, skipped = load_runs([tmp_path])
+    assert sorted(r.path.name for r in runs) == ["a", "b"]
+    (dup,) = skipped
+    assert dup.path.name == "c_same_as_a" and dup.reason.startswith(f"duplicate of {tmp_path / 'a'}")
+
+
 def test_refuses_to_pool_runs_that_differ_in_a_non_factor_key(tmp_path):
     _write(tmp_path, "a", 0.0, "realvalued", seed=0)
     _write(tmp_path, "b", 0.01, "realvalued", seed=1, config_extra={"operators": {"repair": "reflect"}})

@@ -7,7 +7,7 @@
 #   grid     NSGA-II x {realvalued, realvalued_line, sbx_pm} x pop {8,16,32,64} x n_gen {8,16,32,64}
 #   manyobj  NSGA-III and AGE-MOEA x the 3 families at the study's default cell 32 x 32 (the grid's centre)
 #   random   random search (backend=random algorithm=random) in every grid cell, equal evaluations
-#   suite    NSGA-II x the 3 families x every arm of conf/robot at 32 x 32
+#   suite    NSGA-II x the 3 families x every other arm of conf/robot at 32 x 32 (the PUMA 560's is the grid's cell)
 #   fixed-point baselines (best uniform gain vector, the paper's Table 1): evaluated once per problem by
 #            the report (puma_bench.study.fixed_baselines), rows of the same long table.
 #
@@ -28,7 +28,7 @@
 #   random   30 seeds x 14,880                                                 =   446,400
 #   manyobj  2 algorithms x 3 families x 30 x 1,056                            =   190,080
 #   suite    5 arms x 3 families x 30 x 1,056                                  =   475,200
-#   2,451,000 simulations, 1,440 + 480 + 180 + 450 = 2,550 runs: ~23 min of simulation and optimiser
+#   2,355,840 simulations, 1,440 + 480 + 180 + 360 = 2,460 runs: ~23 min of simulation and optimiser
 #   work and ~17 min of per-job cost on two workers, plus the validity check and the report.
 # The issue's example grid (pop 20-200 x n_gen 25-200, 140,230 evaluations per seed and family) and
 # 53 seeds would take about 7 hours here: this grid keeps 16 cells, their 8 x 8 spread of budgets
@@ -88,7 +88,7 @@ hydra:
         seed: range(0,30)
       suite:
         operators: realvalued,realvalued_line,sbx_pm
-        robot: puma560,ur5,ur10,panda,z1
+        robot: ur5,ur10,panda,z1   # the PUMA 560's arm is the grid's 32 x 32 cell (the same jobs)
         pop_size: 32
         n_gen: 32
         seed: range(0,30)

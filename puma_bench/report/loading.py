@@ -177,8 +177,19 @@ def load_run(d: Path) -> Run | Skipped:
 
 def load_runs(paths) -> tuple[list[Run], list[Skipped]]:
     """All runs below ``paths``: (complete runs, skipped run folders)."""
-    runs, skipped = [], []
+    runs, skipped, first = [], [], {}
     for d in find_run_dirs(paths):
         r = load_run(d)
-        (runs if isinstance(r, Run) else skipped).append(r)
+        if not isinstance(r, Run):
+            skipped.append(r)
+            continue
+        # the same config digest (seed included) is the same run, bit for bit: counted twice it would be a
+        # pseudo-replicate and shrink every p-value (two arms of a study can list one job under two names)
+        key = r.summary.get("config_digest")
+        if isinstance(key, str) and key in first:
+            skipped.append(Skipped(d, f"duplicate of {first[key]} (the same config and seed): counted once", None))
+            continue
+        if isinstance(key, str):
+            first[key] = d
+        runs.append(r)
     return runs, skipped

@@ -701,7 +701,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     H.append("")
     H.append("## Runs\n")
     H.append(f"{len(runs) + len(skipped)} run folders found, **{len(runs)} complete** and used, "
-             f"**{len(skipped)} incomplete or failed**, left out. Sections (never pooled): "
+             f"**{len(skipped)} left out** (incomplete, failed, or a duplicate of a run already counted). Sections (never pooled): "
              + (", ".join(f"`{s.name}` ({len(s.results)} runs)" for s in sections) or "none") + ".\n")
     if skipped:
         H.append(table(["run folder", "reason", "error.json"],
