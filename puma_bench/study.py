@@ -152,12 +152,16 @@ def write_study_report(paths, out, cfg: Mapping[str, Any] | None = None, *, vali
                    f"; power {power} is reached from A12 = {reach:.2f} (or {1 - reach:.2f}) on") +
                    ". A significant result holds as it stands; a non-significant one is weaker evidence, and "
                    "is never read as 'level' (the equivalence test decides that).\n")
+    notes = {}
     if validity:
         from .validity import check_validity, validity_section
 
-        for robot, scenario in problems:
-            if robot == "puma560":
-                pre.append(validity_section(check_validity(robot, scenario), level=2))
+        for robot, scenario in problems:   # every problem of the report, so that none is read unchecked
+            result = check_validity(robot, scenario)
+            pre.append(validity_section(result, level=2))
+            if not result.passed:
+                notes[f"{scenario} / {robot}"] = (f"this problem **fails the validity check** (section *Validity of the "
+                                                  f"problem: {robot} x {scenario}*): its results are not evidence")
     fixed = {}
     for robot, scenario in problems:
         try:
@@ -165,7 +169,7 @@ def write_study_report(paths, out, cfg: Mapping[str, Any] | None = None, *, vali
         except (KeyError, ValueError, FileNotFoundError) as err:
             pre.append(f"- fixed baselines of {robot} / {scenario} not computed: {err}")
     return build_report(list(paths), out, baseline={"operators": "sbx_pm"}, simulate=simulate,
-                        preamble="\n".join(pre), fixed_baselines=fixed, grid=True,
+                        preamble="\n".join(pre), fixed_baselines=fixed, grid=True, problem_notes=notes,
                         equivalence_margin=float(cfg.get("margin", 0.06)), title="The study",
                         command="python -m puma_bench.study " + " ".join(str(p) for p in paths) + f" --out {out}")
 

@@ -106,6 +106,9 @@ def test_headline_cites_the_grid_rows_and_both_indicators(tmp_path):
     df2.loc[(df2.n_gen == 4) & (df2.indicator == "hv_population"), "mark"] = "="
     t2 = "\n".join(gr.headline(df2))
     assert "different verdicts in 1 of 2 cells (4×4)" in t2 and "| **no** |" in t2
+    prob = df["problem"].iloc[0]
+    t3 = "\n".join(gr.headline(df, {prob: "this problem **fails the validity check**"}))
+    assert "Note: this problem **fails the validity check**." in t3
 
 
 def test_a_run_listed_under_two_names_is_counted_once(tmp_path):

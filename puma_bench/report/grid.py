@@ -193,16 +193,19 @@ def _call(r) -> str:
             f"row {int(r.name) + 1})")
 
 
-def headline(df: pd.DataFrame) -> list[str]:
+def headline(df: pd.DataFrame, notes: dict | None = None) -> list[str]:
     """The study's headline, drawn from :func:`grid_table` only: per problem x algorithm x family, one
     row per pop x gen cell with the winner on the archive HV and on the final-population HV (rows of
     the grid table cited), whether the two indicators agree, and random search at equal evaluations.
-    A cell without a significant difference is "undecided", never "level"."""
+    A cell without a significant difference is "undecided", never "level". Groups with the most cells
+    come first (the grid before the single-cell arms); ``notes`` ({problem: text}) stand beside a problem."""
     if df is None or df.empty:
         return ["No cell holds both a family and the baseline family: nothing to state."]
     df = df.reset_index(drop=True)
-    out = []
-    for (prob, backend, algo, fam), g in df.groupby(["problem", "backend", "algorithm", "family"], sort=True):
+    out, notes = [], dict(notes or {})
+    groups = sorted(df.groupby(["problem", "backend", "algorithm", "family"], sort=True),
+                    key=lambda kv: -kv[1][["pop_size", "n_gen"]].drop_duplicates().shape[0])   # stable: ties keep order
+    for (prob, backend, algo, fam), g in groups:
         base = g["baseline"].iloc[0]
         rows, counts, disagree = [], {k: {"win": 0, "loss": 0} for k in INDICATORS}, []
         for (pop, gen), c in g.groupby(["pop_size", "n_gen"], sort=True):
@@ -229,7 +232,8 @@ def headline(df: pd.DataFrame) -> list[str]:
                    f"population HV: `{fam}` wins {counts['hv_population']['win']}, `{base}` "
                    f"{counts['hv_population']['loss']}; the rest undecided or equivalent. "
                    + (f"The indicators give different verdicts in {len(disagree)} of {n} cells "
-                      f"({', '.join(disagree)})." if disagree else "The two indicators agree in every cell.") + "\n")
+                      f"({', '.join(disagree)})." if disagree else "The two indicators agree in every cell.")
+                   + (f" Note: {notes[prob]}." if prob in notes else "") + "\n")
         out.append("| cell (pop×gen) | evaluations | archive HV: winner | final-population HV: winner | agree | "
                    f"`{fam}` vs random search (archive A12, Holm) |")
         out.append("|---|---|---|---|---|---|")

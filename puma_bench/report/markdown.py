@@ -603,7 +603,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
                  exact_max: int = 100, mc_samples: int = 2 ** 17, mc_seed: int = 0, simulate: bool = True,
                  min_runs: int = st.MIN_RUNS, command: str | None = None, title: str | None = None,
                  preamble: str = "", fixed_baselines: dict | None = None, grid: bool = False,
-                 equivalence_margin: float = 0.06) -> Path:
+                 equivalence_margin: float = 0.06, problem_notes: dict | None = None) -> Path:
     """Read every run below ``paths`` and write ``out`` (markdown), ``<stem>_files/`` (PNGs) and
     ``<stem>.csv`` (long format: run x indicator x budget) beside it. Returns the markdown path.
 
@@ -614,7 +614,8 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     Study extras: ``preamble`` (markdown put first, e.g. the validity check), ``fixed_baselines``
     ({(scenario, robot): {label: (n_obj,) objectives}}: HV on each section's normalisation, in the
     first section and in the CSV as algorithm = label), ``grid`` (the pop x gen grid view of
-    :mod:`.grid`, TOST at ``equivalence_margin``)."""
+    :mod:`.grid`, TOST at ``equivalence_margin``), ``problem_notes`` ({"scenario / robot": text} put
+    beside that problem in the grid headline, e.g. a failed validity check)."""
     t_start = time.perf_counter()
     paths = [Path(p) for p in (paths if isinstance(paths, (list, tuple)) else [paths])]
     out = Path(out) if out is not None else paths[0] / "report.md"
@@ -691,7 +692,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
         H.append("Each line below is a row of the grid table (*Where does each family win?*): two-sided rank sum, "
                  "Holm over the cells of one family pair and indicator, A12 with a 95 % bootstrap interval; "
                  "*undecided* = neither a significant difference nor TOST equivalence.\n")
-        H += gr.headline(grid_df)
+        H += gr.headline(grid_df, problem_notes)
     else:
         H += _headline(sections, opts)
     H += [""] + first
