@@ -139,14 +139,12 @@ def write_study_report(paths, out, cfg: Mapping[str, Any] | None = None, *, vali
                f"group** (simulated power {pw:.3f}, `puma_bench.report.power.seeds_for_power`); at least 30 "
                f"(Arcuri & Briand). Seeds present: {len(seeds)} distinct.\n")
     if seeds and len(seeds) < n_need:
-        import numpy as _np
-
         from .report.power import rank_sum_power
 
         k = len(seeds)
-        at = rank_sum_power(k, a12, alpha, m=m, rng=_np.random.default_rng([0, k]))
-        reach = next((a for a in _np.arange(a12, 0.99, 0.01)
-                      if rank_sum_power(k, float(a), alpha, m=m, rng=_np.random.default_rng([0, k])) >= power), None)
+        at = rank_sum_power(k, a12, alpha, m=m, rng=np.random.default_rng([0, k]))
+        reach = next((a for a in np.arange(a12, 0.99, 0.01)
+                      if rank_sum_power(k, float(a), alpha, m=m, rng=np.random.default_rng([0, k])) >= power), None)
         pre.append(f"**With the {k} seeds run here the design is below that target**: the simulated power at "
                    f"A12 = {a12} is {at:.2f}" + ("" if reach is None else
                    f"; power {power} is reached from A12 = {reach:.2f} (or {1 - reach:.2f}) on") +
