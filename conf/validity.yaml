@@ -15,7 +15,8 @@ budget:
   # compromise. 21 points = a step of 5 % of the box width, the same as boundary_rtol: a minimum
   # at the end point of the grid is a minimum within boundary_rtol of the bound.
   n_sweep: 21
-  # 1-D family of uniform gain vectors x = lower + s (upper - lower), s = 1/n .. 1 (trivial baseline).
+  # 1-D family of uniform gain vectors x = lower + s (upper - lower), s = 1/n .. 1 (trivial baseline);
+  # they are also the first n_uniform individuals of NSGA-II's initial population (the rest random).
   n_uniform: 50
   # Front points re-evaluated with eps halved and with the substeps doubled (a seeded subsample
   # beyond this; the doubled substeps cost two simulations each).

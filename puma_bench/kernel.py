@@ -704,11 +704,11 @@ def aba_batch(tables: Tables, q, v, tau) -> np.ndarray:
 # The closed loop
 # ----------------------------------------------------------------------------------------------
 # scalar parameters
-P_DT, P_TF, P_EPS, P_QMAX, P_PENALTY, P_NSAMP, P_SUB, P_ZOH, P_FRIC, P_DELAY, P_VDIFF, P_RES = range(12)
-N_PAR = 12
+P_DT, P_TF, P_EPS, P_QMAX, P_PENALTY, P_NSAMP, P_SUB, P_ZOH, P_FRIC, P_DELAY, P_VDIFF, P_RES, P_RATE = range(13)
+N_PAR = 13
 # per-joint parameters
-J_Q0, J_QI, J_QF, J_LIM, J_VISC, J_FA, J_FB = range(7)
-N_JPAR = 7
+J_Q0, J_QI, J_QF, J_LIM, J_VISC, J_FA, J_FB, J_STEP = range(8)   # J_STEP: N m, largest torque change per period
+N_JPAR = 8
 
 
 @njit(**_INL)
@@ -771,12 +771,29 @@ def _measure(W, n, par, at_rest):
 
 
 @njit(**_INL)
-def _hold_buffer_shift(W, n, delay):
-    """F_TH = oldest buffered torque; the buffer moves up by one and takes F_TC at its end."""
+def _apply(W, n, par, jp, src):
+    """F_TH (the torque the drive applies over the next period) <- the torque in row ``src``, moved
+    at most J_STEP from the previous F_TH when the drive limits its torque rate (P_RATE)."""
     for j in range(n):
         o = (j + 1) * NF * L
-        for l in range(L):
-            W[_u(o + F_TH * L + l)] = W[_u(o + F_TB * L + l)]
+        if par[P_RATE] != 0.0:
+            step = jp[j, J_STEP]
+            for l in range(L):
+                prev = W[_u(o + F_TH * L + l)]
+                d = W[_u(o + src * L + l)] - prev
+                W[_u(o + F_TH * L + l)] = prev + (step if d > step else (-step if d < -step else d))
+        else:  # a plain copy: bit for bit the loop without a rate limit
+            for l in range(L):
+                W[_u(o + F_TH * L + l)] = W[_u(o + src * L + l)]
+
+
+@njit(**_INL)
+def _hold_buffer_shift(W, n, par, jp, delay):
+    """F_TH = oldest buffered torque (through :func:`_apply`); the buffer moves up by one and takes
+    F_TC at its end."""
+    _apply(W, n, par, jp, F_TB)
+    for j in range(n):
+        o = (j + 1) * NF * L
         for d in range(delay - 1):
             for l in range(L):
                 W[_u(o + (F_TB + d) * L + l)] = W[_u(o + (F_TB + d + 1) * L + l)]
@@ -823,10 +840,14 @@ def _simulate_block(b, X, ctab, cgrav, ptab, pgrav, par, jp, iae, diverged):
             W[_u(o + F_IAE * L + l)] = 0.0
     dt = par[P_DT]
     delay = np.int64(par[P_DELAY])
-    if par[P_ZOH] != 0.0:  # at rest at q(0) before the start: the buffer holds the torque computed there
-        _measure(W, n, par, True)
+    if par[P_ZOH] != 0.0:  # at rest at q(0) before the start: the buffer holds the torque computed
+        _measure(W, n, par, True)  # there, and it is the torque the drive applied last (F_TH)
+        _control(W, ctab, cgrav, n, 0.0, par, jp, F_TC)
+        for j in range(n):
+            o = (j + 1) * NF * L
+            for l in range(L):
+                W[_u(o + F_TH * L + l)] = W[_u(o + F_TC * L + l)]
         if delay > 0:
-            _control(W, ctab, cgrav, n, 0.0, par, jp, F_TC)
             for d in range(delay):
                 for j in range(n):
                     o = (j + 1) * NF * L
@@ -843,9 +864,11 @@ def _simulate_block(b, X, ctab, cgrav, ptab, pgrav, par, jp, iae, diverged):
         t0 = k * dt
         if par[P_ZOH] != 0.0:
             _measure(W, n, par, False)
-            _control(W, ctab, cgrav, n, t0, par, jp, F_TH if delay == 0 else F_TC)
+            _control(W, ctab, cgrav, n, t0, par, jp, F_TC)
             if delay > 0:
-                _hold_buffer_shift(W, n, delay)
+                _hold_buffer_shift(W, n, par, jp, delay)
+            else:
+                _apply(W, n, par, jp, F_TC)
         for sub in range(subs):
             t = t0 + sub * h
             # stage 1 at (q, v): k1q = v
@@ -930,11 +953,14 @@ def _parameters(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
     par[P_FRIC] = 0.0 if sc.friction is None else 1.0
     par[P_DELAY], par[P_RES] = sc.delay_periods, sc.encoder_resolution
     par[P_VDIFF] = 1.0 if sc.velocity == "difference" else 0.0
+    par[P_RATE] = 0.0 if sc.torque_rate_limit is None else 1.0
     jp = np.zeros((n, N_JPAR))
     ref = sc.reference
     jp[:, J_QI], jp[:, J_QF] = ref.q_initial, ref.q_final
     jp[:, J_Q0] = ref.q_initial if sc.initial_state == "trajectory" else 0.0
     jp[:, J_LIM] = np.inf if sc.torque_limit is None else sc.torque_limit
+    if sc.torque_rate_limit is not None:
+        jp[:, J_STEP] = sc.torque_rate_limit * sc.dt
     if sc.friction is not None:
         fr = sc.friction
         jp[:, J_VISC] = fr.viscous

@@ -110,6 +110,23 @@ def torque_limits(robot: "str | Mapping" = "puma560") -> np.ndarray:
     return out
 
 
+def torque_rate_limits(robot: "str | Mapping" = "puma560") -> "np.ndarray | None":
+    """Joint torque-rate limits of the robot's drives, N m/s (``torque_rate_limits`` of the robot
+    file: n positive numbers), or None where the file gives none (no published limit)."""
+    data = robot_data(robot)
+    if "torque_rate_limits" not in data:
+        return None
+    limits = data["torque_rate_limits"]
+    n = load_robot(data).nv
+    try:
+        out = np.asarray(limits, dtype=float)
+    except (TypeError, ValueError):
+        out = np.full(0, np.nan)
+    if out.shape != (n,) or not np.all(np.isfinite(out) & (out > 0)):
+        raise ValueError(f"robot.torque_rate_limits must be {n} positive numbers (N m/s), got {limits!r}")
+    return out
+
+
 def puma560(payload: float = 0.0) -> pin.Model:
     """PUMA 560 (Armstrong/Khatib/Burdick 1986, Corke & Armstrong-Helouvry 1994) as a Pinocchio model.
 

@@ -40,6 +40,7 @@ class Scenario:
     friction: robots.JointFriction | None  # plant friction (link side), None = frictionless
     coulomb_smoothing: float        # rad/s
     torque_limit: np.ndarray | None  # N m, symmetric saturation, None = unsaturated
+    torque_rate_limit: np.ndarray | None  # N m/s, the drive's torque-rate limit (zoh), None = none
     reference: trajectory.Quintic
     gain_lower: np.ndarray          # (2n,) search box
     gain_upper: np.ndarray
@@ -160,6 +161,7 @@ def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "st
         friction=_friction(plant["friction"], data),
         coulomb_smoothing=_positive(plant["coulomb_smoothing"], "plant.coulomb_smoothing"),
         torque_limit=robots.torque_limits(data) if plant["torque_saturation"] else None,
+        torque_rate_limit=_rate_limit(plant, control, data),
         reference=ref,
         gain_lower=gain_lower,
         gain_upper=gain_upper,
@@ -167,6 +169,15 @@ def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "st
         penalty=penalty,
         hv_reference=hv_ref,
     )
+
+
+def _rate_limit(plant: Mapping, control: str, data: dict) -> "np.ndarray | None":
+    """The drive's torque-rate limit (N m/s) with ``torque_saturation: true`` in a digital loop:
+    the robot file's ``torque_rate_limits`` where it has them (the drive's limits are magnitude and
+    rate). A continuous-time controller's torque has no period to limit, so none there."""
+    if not plant["torque_saturation"] or control != "zoh":
+        return None
+    return robots.torque_rate_limits(data)
 
 
 FRICTION_MODES = (True, False, "viscous")

@@ -9,7 +9,9 @@ The digital controller (``control: zoh``) samples the arm every ``dt``: it measu
 (quantised to ``encoder_resolution`` if that is > 0) and the velocity (``measured``, or the
 backward difference of the measured angle), computes the torque, and applies it through a
 zero-order hold ``delay_periods`` periods later (the computation delay of a real controller).
-Before t = 0 the arm rests at q(0) and the hold buffer is full of the torque computed there.
+A drive with a torque-rate limit (``torque_rate_limit``, N m/s) moves the torque it applies by at
+most limit x dt from one period to the next. Before t = 0 the arm rests at q(0), and the hold
+buffer and the applied torque are the torque computed there.
 
 This is the reference path; :mod:`puma_bench.kernel` is the fast compiled one (same results). The
 closed loop is defined once, here (:func:`closed_loop`); what it needs of the rigid-body dynamics
@@ -159,7 +161,9 @@ def closed_loop(scenario: Scenario, X: np.ndarray, *, record: bool = False, num_
     digital = sc.control == "zoh"
     if digital:  # at rest at q(0) before the start: the hold buffer holds the torque computed there
         q_meas, _ = measure(sc, q, v, q)
-        pending = [control(0.0, q_meas, np.zeros_like(v))] * sc.delay_periods
+        applied = control(0.0, q_meas, np.zeros_like(v))
+        pending = [applied] * sc.delay_periods
+        step = None if sc.torque_rate_limit is None else sc.torque_rate_limit * sc.dt
     iae = np.zeros((N, n))
     diverged = np.zeros(N, dtype=bool)
     T = sc.n_samples
@@ -178,6 +182,9 @@ def closed_loop(scenario: Scenario, X: np.ndarray, *, record: bool = False, num_
                 if pending:
                     pending.append(tau_held)
                     tau_held = pending.pop(0)
+                if step is not None:  # the drive's torque-rate limit
+                    tau_held = applied + np.clip(tau_held - applied, -step, step)
+                applied = tau_held
             if record:
                 taus[k] = tau_held if tau_held is not None else control(t0, q, v)
             for j in range(sc.substeps):

@@ -5,7 +5,7 @@ prints four tables and exits 0 with a ``PASS`` line, or 1 with one ``FAIL:`` lin
 (issue 12, item 4). Thresholds and budgets, with the reason for each value: ``conf/validity.yaml``.
 
 1. *Box binding*: per objective, the best value found by uniform random sampling plus a short
-   NSGA-II run (pymoo) and whether the gains of that joint at the minimiser lie on the box boundary
+   NSGA-II run (pymoo; its first population holds the uniform gain vectors of 4) and whether the gains of that joint at the minimiser lie on the box boundary
    (within ``boundary_rtol`` of the box width); one-dimensional sweeps of each gain over its range
    around the best compromise, and whether that joint's IAE is smallest at a bound.
 2. *Outside the box*: fixed out-of-box gain vectors (scaled uniform vectors, the paper's Table 1
@@ -206,8 +206,9 @@ class _Counter:
         return F, div
 
 
-def _nsga2(sc: Scenario, pop_size: int, n_gen: int, seed: int):
-    """All (X, F, diverged) a pymoo NSGA-II run evaluates on the in-box problem (default operators)."""
+def _nsga2(sc: Scenario, pop_size: int, n_gen: int, seed: int, X0: np.ndarray):
+    """All (X, F, diverged) a pymoo NSGA-II run evaluates on the in-box problem (default operators),
+    from the initial population ``X0`` (pop_size, n_var)."""
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem
 
@@ -223,7 +224,7 @@ def _nsga2(sc: Scenario, pop_size: int, n_gen: int, seed: int):
             out["F"] = F
             log.append((np.array(X, copy=True), F, div))
 
-    algo = NSGA2(pop_size=pop_size)
+    algo = NSGA2(pop_size=pop_size, sampling=X0)
     algo.setup(_P(), termination=("n_gen", n_gen + 1), seed=seed, verbose=False)
     while algo.has_next():
         algo.next()
@@ -281,8 +282,14 @@ def check_validity(robot: str = "puma560", scenario: "str | Scenario" = "realist
     rng = np.random.default_rng(seed)
     reasons: list[str] = []
 
-    # --- search: NSGA-II, then random sampling at the same number of evaluations
-    Xg, Fg, Dg = _nsga2(sc, B["pop_size"], B["n_gen"], seed)
+    # --- search: NSGA-II, then random sampling at the same number of evaluations. NSGA-II starts
+    # from the 1-D family of uniform gain vectors (the trivial baseline below) and random vectors:
+    # where the stable region is a small part of the box (a few % per joint, 0.05^7 for the 7
+    # joints of the Panda), a random start never meets it, and the check would judge the box by
+    # what an unlucky search left there (found on the Panda, 2026-12-16).
+    U = lo + np.linspace(0.0, 1.0, B["n_uniform"] + 1)[1:, None] * (hi - lo)
+    X0 = np.vstack([U[: B["pop_size"]], rng.uniform(lo, hi, (max(B["pop_size"] - len(U), 0), sc.n_var))])
+    Xg, Fg, Dg = _nsga2(sc, B["pop_size"], B["n_gen"], seed, X0)
     ev.n += len(Fg)
     Xr = rng.uniform(lo, hi, (len(Fg), sc.n_var))
     Fr, Dr = ev(Xr, sc)
@@ -396,7 +403,6 @@ def check_validity(robot: str = "puma560", scenario: "str | Scenario" = "realist
     probe_table = pd.DataFrame(rows)
 
     # --- trivial baselines on objectives / hv_reference
-    U = lo + np.linspace(0.0, 1.0, B["n_uniform"] + 1)[1:, None] * (hi - lo)
     Fu, Du = ev(U, sc)
     hv = lambda Z: hypervolume(Z, T["hv_exact_max"], T["hv_approx_samples"])  # noqa: E731
     rows = []

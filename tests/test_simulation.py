@@ -129,6 +129,66 @@ def test_torque_saturation_is_respected():
     np.testing.assert_allclose(simulate(np.full((1, 12), 100.0), sc, evaluator="numba").iae, res.iae[:1], rtol=1e-9)
 
 
+@pytest.mark.parametrize("delay", [0, 1])
+def test_torque_rate_limit_is_respected_and_binds(delay):
+    # the Panda's drives accept at most 1000 N m/s (libfranka kMaxTorqueRate): the applied torque
+    # moves by at most 1000 dt = 10 N m from one period to the next, from the torque at rest on.
+    # Starting at q = 0, away from the trajectory, asks for large torque steps (a tracking loop
+    # with stable gains never does: its torque changes by < 10 N m per period)
+    sc = dataclasses.replace(load_scenario("realistic", robot="panda"), delay_periods=delay, initial_state="zero")
+    step = sc.torque_rate_limit * sc.dt
+    np.testing.assert_array_equal(step, 10.0)
+    X = np.random.default_rng(4).uniform(sc.gain_lower, 0.4 * sc.gain_upper, (6, sc.n_var))
+    res = simulate(X, sc, evaluator=EVALUATOR, record=True)
+    rest = simulate(X, dataclasses.replace(sc, n_samples=1, delay_periods=0, torque_rate_limit=None),
+                    evaluator=EVALUATOR, record=True).tau[:1]          # the torque computed at rest at t = 0
+    change = np.abs(np.diff(np.concatenate([rest, res.tau]), axis=0))
+    assert np.all(change <= step * (1 + 1e-12))
+    assert np.isclose(change, step).sum() > 10              # it binds
+    # without the limit the same loop asks for faster changes; and both evaluators agree with it on
+    free = simulate(X, dataclasses.replace(sc, torque_rate_limit=None), evaluator=EVALUATOR, record=True)
+    assert np.abs(np.diff(free.tau, axis=0)).max() > 2 * step.max()
+    fast = simulate(X, sc, evaluator="numba")
+    np.testing.assert_array_equal(fast.diverged, res.diverged)
+    np.testing.assert_allclose(fast.iae, res.iae, rtol=1e-9, atol=1e-12)
+    # a limit no change reaches is no limit (to rounding: prev + (tau - prev) is tau within an ulp,
+    # which this loop, starting on torque saturation, grows to ~1e-8)
+    loose = dataclasses.replace(sc, torque_rate_limit=np.full(7, 1e9))
+    np.testing.assert_allclose(simulate(X, loose, evaluator="numba").iae, free.iae, rtol=1e-6)
+    assert np.abs(res.iae - free.iae).max() > 1e-3 * free.iae.max()          # and the real one matters
+
+
+def test_the_rate_limit_leaves_a_stable_loop_alone_and_stops_chatter():
+    # uniform gains at a fraction f of the Panda's box (kp = 2 f kp_max / alpha, kd likewise):
+    # f = 0.2 is nominally stable and its torque changes by < 10 N m per period, so the limit never
+    # acts; f = 0.3 is nominally unstable and without the limit chatters between the torque limits
+    # (changes of up to 174 N m per period) and tracks fairly well, which the real drive forbids
+    sc = load_scenario("realistic", robot="panda")
+    free = dataclasses.replace(sc, torque_rate_limit=None)
+    X = np.array([f * sc.gain_upper for f in (0.2, 0.3)])
+    limited, unlimited = (simulate(X, s, evaluator="numba").iae.sum(1) for s in (sc, free))
+    assert limited[0] == pytest.approx(unlimited[0], rel=1e-12) and limited[0] < 3.0
+    assert unlimited[1] < 50.0 and limited[1] > 10 * unlimited[1]
+
+
+def test_torque_rate_limits_come_from_the_robot_file_only():
+    from puma_bench.robots import robot_data, torque_rate_limits
+
+    assert torque_rate_limits("puma560") is None and load_scenario("realistic").torque_rate_limit is None
+    import yaml
+
+    from puma_bench.paths import conf_dir
+
+    cfg = yaml.safe_load((conf_dir() / "scenario" / "realistic.yaml").read_text())
+    continuous = dict(cfg, control="continuous", delay_periods=0, gains={"box": "fixed", "lower": 0, "upper": 100})
+    assert load_scenario(continuous, robot="panda").torque_rate_limit is None
+    cfg["plant"]["torque_saturation"] = False
+    assert load_scenario(cfg, robot="panda").torque_rate_limit is None
+    bad = dict(robot_data("panda"), torque_rate_limits=[1000.0] * 6)
+    with pytest.raises(ValueError, match=r"robot.torque_rate_limits must be 7 positive numbers \(N m/s\)"):
+        torque_rate_limits(bad)
+
+
 def test_friction_is_toolbox_friction_away_from_rest_and_zero_at_rest():
     sc = load_scenario("realistic")
     fr = sc.friction

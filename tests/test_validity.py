@@ -170,10 +170,12 @@ def test_baselines_are_on_the_hv_normalisation(paper):
     assert ((b["hv"] >= 0) & (b["hv"] <= 1)).all()
 
 
-def test_new_realistic_passes_for_the_puma560():
-    res = v.check_validity("puma560", "realistic", seed=0)        # the default budget: the verdict is the product
+@pytest.mark.parametrize("robot", ["puma560", "ur5", "ur10", "panda", "z1"])
+def test_new_realistic_passes_for_every_robot(robot):
+    res = v.check_validity(robot, "realistic", seed=0)        # the default budget: the verdict is the product
     assert res.passed, "\n".join(res.reasons)
     o = res.tables["objectives"]
     assert (o["span_random"] > 0.1).all() and not o["box_bound"].any()
     assert (res.tables["probes"].query("not in_box")["front_dominated"] == 0).all()
+
 

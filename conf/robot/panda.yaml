@@ -14,6 +14,15 @@ friction:
   coulomb_pos: [0.87, 0.87, 0.87, 0.87, 0.12, 0.12, 0.12]
   coulomb_neg: [-0.87, -0.87, -0.87, -0.87, -0.12, -0.12, -0.12]
 torque_limits: from_urdf      # [87, 87, 87, 87, 12, 12, 12] N m
+# The drives' torque-rate limit, N m/s: libfranka's kMaxTorqueRate (include/franka/rate_limiting.h,
+# 1000 - kLimitEps per joint), what the Franka Control Interface accepts; libfranka's limitRate clips
+# each command's change to it. Applied per control period in the digital loop (a change of at most
+# 1000 x dt = 10 N m per 10 ms period; the 1 kHz ramp inside the period is not modelled).
+# Without it, on this light arm (12 N m on a wrist of ~0.1 kg m^2) a nominally unstable loop
+# chatters from limit to limit and tracks well, so the front would be made of chattering,
+# chaotic loops whose IAE the RK4 step size governs (python -m puma_bench.validity, 2026-12-16:
+# 5-8 % change with the substeps doubled, the whole front at spectral radius 1.5-1.8).
+torque_rate_limits: [1000.0, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0, 1000.0]
 rated_payload: 3.0            # kg (Franka data sheet)
 # Each joint moves 0.6-1.0 rad in 1 s (peak <= 1.9 rad/s, under the 2.175 / 2.61 rad/s limits),
 # inside the joint limits (joint 4 stays in [-3.07, -0.07], joint 6 in [-0.02, 3.75]).

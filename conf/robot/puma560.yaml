@@ -49,6 +49,7 @@ joint_limits_deg:                                           # [RTB] qlim
 # Joint torque limits (link side), N m: the values commonly cited for the PUMA 560 (e.g. in
 # computed-torque benchmark studies derived from [AKB86] motor peak torques x gear ratio).
 torque_limits: [97.6, 186.4, 89.4, 24.2, 20.1, 21.3]
+# torque_rate_limits (N m/s): none published for this arm's drives, so none is modelled.
 rated_payload: 2.5    # kg, Unimation PUMA 560 rated payload (used by the `realistic` scenario)
 # Reference trajectories (quintic from qi to qf in `duration` s); a scenario names one.
 trajectories:

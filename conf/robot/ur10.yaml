@@ -13,6 +13,7 @@ friction:
   coulomb_pos: [3.3, 3.3, 1.5, 0.54, 0.54, 0.54]
   coulomb_neg: [-3.3, -3.3, -1.5, -0.54, -0.54, -0.54]
 torque_limits: from_urdf     # [330, 330, 150, 54, 54, 54] N m
+# torque_rate_limits (N m/s): none published for this arm's drives, so none is modelled.
 rated_payload: 10.0          # kg (UR10 data sheet)
 # Base and shoulder move 50 deg (peak 94 deg/s, under the UR10's 120 deg/s), the others 60-80 deg.
 trajectories:

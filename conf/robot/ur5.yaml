@@ -18,6 +18,7 @@ friction:
   coulomb_pos: [1.5, 1.5, 1.5, 0.28, 0.28, 0.28]        # N m
   coulomb_neg: [-1.5, -1.5, -1.5, -0.28, -0.28, -0.28]  # N m
 torque_limits: from_urdf     # effort limits: [150, 150, 150, 28, 28, 28] N m
+# torque_rate_limits (N m/s): none published for this arm's drives, so none is modelled.
 rated_payload: 5.0           # kg (UR5 data sheet)
 # Every joint moves 40-80 deg in 1 s (peak speed 1.875 D/tf <= 150 deg/s, under the UR5's 180 deg/s),
 # inside the joint limits, from an elbow-up posture above the table.

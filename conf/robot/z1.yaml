@@ -13,6 +13,7 @@ friction:
   coulomb_pos: from_urdf      # <dynamics friction>: [1, 2, 1, 1, 1, 1] N m
   coulomb_neg: from_urdf      # the negative of it
 torque_limits: from_urdf      # [30, 60, 30, 30, 30, 30] N m
+# torque_rate_limits (N m/s): none published for this arm's drives, so none is modelled.
 rated_payload: 2.0            # kg (Unitree Z1 data sheet)
 # Each joint moves 30-60 deg in 1 s inside the limits (joint 2 in [0, 170] deg, joint 3 in [-165, 0]).
 trajectories:

@@ -38,7 +38,10 @@ plant:
   # integrator; `friction: true` keeps the smoothed one available (scenario realistic_boxbound).
   friction: viscous
   coulomb_smoothing: 0.05    # rad/s (unused with friction: viscous)
-  torque_saturation: true    # +-torque_limits of the robot file
+  # The drives' limits of the robot file: +-torque_limits and, where the file gives them (the
+  # Panda: libfranka's 1000 N m/s), torque_rate_limits: the applied torque moves by at most
+  # rate x dt per period. The PUMA 560, UR5, UR10 and Z1 files give no rate limit (none published).
+  torque_saturation: true
 controller:
   payload: 0.0
 # The search box from physics, one rule for every robot (puma_bench.scenario._gain_box). Per joint j:

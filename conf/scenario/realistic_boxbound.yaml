@@ -27,7 +27,7 @@ plant:
   # eps = 0.05 rad/s (about 1% of the peak joint speed) keeps the friction slope / inertia below
   # 150 1/s, i.e. h*|lambda| < 0.75 for RK4 at h = 5 ms (stable and accurate through reversals).
   coulomb_smoothing: 0.05    # rad/s
-  torque_saturation: true    # +-torque_limits of the robot file
+  torque_saturation: true    # +-torque_limits of the robot file (and the Panda's torque-rate limit, since 2026-12-16)
 controller:
   payload: 0.0
 gains:
