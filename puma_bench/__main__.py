@@ -309,7 +309,7 @@ def main(argv: list[str] | None = None) -> None:
     sys.argv = [sys.argv[0]] + args
     from .study import register_sweeper
 
-    register_sweeper()   # hydra/sweeper=study (experiment=study)
+    register_sweeper()   # hydra/sweeper=puma_bench, the default (puma_bench.study)
     try:
         _app()
     finally:

@@ -1,7 +1,7 @@
 """The study (``python -m puma_bench experiment=study``): a union of sweeps, one report.
 
 * :class:`StudySweeper` -- Hydra's basic sweeper over the union of several Cartesian products
-  (``hydra.sweeper.arms``, see ``conf/hydra/sweeper/study.yaml``): the operator-family grid, the
+  (``hydra.sweeper.arms``, see ``conf/hydra/sweeper/puma_bench.yaml``): the operator-family grid, the
   other algorithms at the default cell, random search, the suite arms. Jobs keep one order, and the
   study's sub-folders are named by their overrides, so a re-run into the same folder resumes.
 * :class:`StudyOutputs` -- the multirun callback: the study report with the problem's validity check,
@@ -54,7 +54,9 @@ def study_jobs(params: Mapping[str, Any] | None, arms: Mapping[str, Mapping[str,
 
 
 class StudySweeper(BasicSweeper):
-    """BasicSweeper whose job list is the union of ``arms`` (see :func:`study_jobs`)."""
+    """The app's sweeper: Hydra's BasicSweeper, each config class composed once
+    (:mod:`puma_bench.compose_cache`), whose job list is the union of ``arms`` when they are given
+    (see :func:`study_jobs`)."""
 
     def __init__(self, max_batch_size: int | None = None, params: dict | None = None, arms: dict | None = None):
         super().__init__(max_batch_size=max_batch_size, params=params)
@@ -183,7 +185,7 @@ class StudyOutputs(Callback):
 
 
 def register_sweeper() -> None:
-    """Make ``hydra/sweeper=study`` instantiable: Hydra accepts sweepers only from the
+    """Make the app's sweeper (``hydra/sweeper=puma_bench``, the default) instantiable: Hydra accepts sweepers only from the
     ``hydra_plugins`` namespace and finds them by scanning it, which misses an editable install."""
     from hydra.core.plugins import Plugins
     from hydra_plugins.puma_bench_study import StudySweeper as Registered

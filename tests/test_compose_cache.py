@@ -27,13 +27,13 @@ JOBS = [
 ]
 
 
-@pytest.fixture
-def loaders():
+@pytest.fixture(params=["experiment=study", "experiment=realvalued"])
+def loaders(request):
     setup_globals()
     path = create_config_search_path(str(conf_dir()))
     hydra_loader, cached = ConfigLoaderImpl(config_search_path=path), ComposeOnceLoader(config_search_path=path)
     ComposeOnceLoader._templates.clear()
-    master = hydra_loader.load_configuration("config", ["experiment=study"], RunMode.MULTIRUN)
+    master = hydra_loader.load_configuration("config", [request.param], RunMode.MULTIRUN)
     yield hydra_loader, cached, master
     ComposeOnceLoader._templates.clear()
     GlobalHydra.instance().clear()
@@ -60,3 +60,17 @@ def test_a_key_given_twice_or_a_non_plain_value_is_composed(loaders):
         want = hydra_loader.load_sweep_config(master, list(job))
         got = cached.load_sweep_config(master, list(job))
         assert OmegaConf.to_container(want, resolve=False) == OmegaConf.to_container(got, resolve=False), job
+
+
+def test_every_sweep_runs_on_the_app_sweeper():
+    # the default of conf/config.yaml, so that `seed=0..9` as typed composes once, not ten times;
+    # the study's experiment only adds its arms to the same sweeper
+    setup_globals()
+    loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(conf_dir())))
+    try:
+        for overrides in ([], ["experiment=realvalued"], ["experiment=compare"], ["experiment=study"]):
+            cfg = loader.load_configuration("config", overrides, RunMode.MULTIRUN)
+            assert cfg.hydra.sweeper._target_ == "hydra_plugins.puma_bench_study.StudySweeper", overrides
+            assert bool(cfg.hydra.sweeper.arms) == (overrides == ["experiment=study"])
+    finally:
+        GlobalHydra.instance().clear()

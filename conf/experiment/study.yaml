@@ -40,7 +40,6 @@ defaults:
   - override /robot: puma560
   - override /tracking: none
   - override /hydra/launcher: joblib
-  - override /hydra/sweeper: study
 experiment_name: study
 print_every: 0
 study:

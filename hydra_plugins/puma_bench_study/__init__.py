@@ -1,5 +1,5 @@
 """Hydra finds sweeper plugins only in the ``hydra_plugins`` namespace package: the study's sweeper
-is defined in :mod:`puma_bench.study` and named here (``conf/hydra/sweeper/study.yaml``)."""
+is defined in :mod:`puma_bench.study` and named here (``conf/hydra/sweeper/puma_bench.yaml``, the app's default sweeper)."""
 
 from puma_bench.study import StudySweeper as _StudySweeper
 
