@@ -572,11 +572,11 @@ def _suite_md(cells, sections, files_dir: Path, rel: str, opts) -> list[str]:
 
 # -------------------------------------------------------------------------------------- footer
 
-def _footer(sections, runs, command: str, opts) -> list[str]:
+def _footer(sections, runs, command: str, opts, commit: str | None) -> list[str]:
     L = ["## Reproducibility\n"]
     L.append(f"Report command: `{command}`\n")
     versions = package_versions(REPORT_PACKAGES)
-    commit = git_commit(mark_dirty=True) or "unknown (not a git checkout, or no git)"
+    commit = commit or "unknown (not a git checkout, or no git)"
     L.append(f"Report made by puma_bench git commit `{commit}`, Python {versions.pop('python')}, " +
              ", ".join(f"{p} {versions.get(p, 'not installed')}" for p in REPORT_PACKAGES) + ".\n")
     commits = sorted({str(r.summary.get("git_commit", "unknown")) for r in runs})
@@ -617,6 +617,9 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     :mod:`.grid`, TOST at ``equivalence_margin``), ``problem_notes`` ({"scenario / robot": text} put
     beside that problem in the grid headline, e.g. a failed validity check)."""
     t_start = time.perf_counter()
+    # the code's state before the report writes anything: regenerating a committed report in place
+    # overwrites tracked files, which must not mark the code that made it as modified
+    commit = git_commit(mark_dirty=True)
     paths = [Path(p) for p in (paths if isinstance(paths, (list, tuple)) else [paths])]
     out = Path(out) if out is not None else paths[0] / "report.md"
     if out.suffix != ".md":
@@ -714,7 +717,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
          ]
     total = time.perf_counter() - t_start
     F.append(f"- Report time: {total:.1f} s (" + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + ").\n")
-    F += _footer(sections, runs, command, opts)
+    F += _footer(sections, runs, command, opts, commit)
     out.write_text("\n".join(H + [""] + body + F) + "\n")
     return out
 
