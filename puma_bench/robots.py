@@ -93,20 +93,25 @@ def model_from_urdf(data: Mapping, payload: float = 0.0) -> pin.Model:
     return model
 
 
+def _positive_numbers(value, n: int) -> "np.ndarray | None":
+    """``value`` as n positive finite numbers, or None if it is not that."""
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return out if out.shape == (n,) and np.all(np.isfinite(out) & (out > 0)) else None
+
+
 def torque_limits(robot: "str | Mapping" = "puma560") -> np.ndarray:
     """Symmetric joint torque limits, N m (the config's list, or the URDF's effort limits)."""
     data = robot_data(robot)
     limits = data["torque_limits"]
     effort = np.array(load_robot(data).effortLimit, dtype=float)
-    n = len(effort)
     if limits == "from_urdf":
         return effort
-    try:
-        out = np.asarray(limits, dtype=float)
-    except (TypeError, ValueError):
-        out = np.full(0, np.nan)
-    if out.shape != (n,) or not np.all(np.isfinite(out) & (out > 0)):
-        raise ValueError(f"robot.torque_limits must be from_urdf or {n} positive numbers (N m), got {limits!r}")
+    out = _positive_numbers(limits, len(effort))
+    if out is None:
+        raise ValueError(f"robot.torque_limits must be from_urdf or {len(effort)} positive numbers (N m), got {limits!r}")
     return out
 
 
@@ -116,14 +121,11 @@ def torque_rate_limits(robot: "str | Mapping" = "puma560") -> "np.ndarray | None
     data = robot_data(robot)
     if "torque_rate_limits" not in data:
         return None
-    limits = data["torque_rate_limits"]
     n = load_robot(data).nv
-    try:
-        out = np.asarray(limits, dtype=float)
-    except (TypeError, ValueError):
-        out = np.full(0, np.nan)
-    if out.shape != (n,) or not np.all(np.isfinite(out) & (out > 0)):
-        raise ValueError(f"robot.torque_rate_limits must be {n} positive numbers (N m/s), got {limits!r}")
+    out = _positive_numbers(data["torque_rate_limits"], n)
+    if out is None:
+        raise ValueError(f"robot.torque_rate_limits must be {n} positive numbers (N m/s), "
+                         f"got {data['torque_rate_limits']!r}")
     return out
 
 
