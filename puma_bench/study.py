@@ -185,8 +185,9 @@ class StudyOutputs(Callback):
 
 
 def register_sweeper() -> None:
-    """Make the app's sweeper (``hydra/sweeper=puma_bench``, the default) instantiable: Hydra accepts sweepers only from the
-    ``hydra_plugins`` namespace and finds them by scanning it, which misses an editable install."""
+    """Make the app's sweeper (``hydra/sweeper=puma_bench``, the default) instantiable: Hydra
+    accepts sweepers only from the ``hydra_plugins`` namespace and finds them by scanning it, which
+    misses an editable install."""
     from hydra.core.plugins import Plugins
     from hydra_plugins.puma_bench_study import StudySweeper as Registered
 

@@ -5,9 +5,10 @@ prints four tables and exits 0 with a ``PASS`` line, or 1 with one ``FAIL:`` lin
 (issue 12, item 4). Thresholds and budgets, with the reason for each value: ``conf/validity.yaml``.
 
 1. *Box binding*: per objective, the best value found by uniform random sampling plus a short
-   NSGA-II run (pymoo; its first population holds the uniform gain vectors of 4) and whether the gains of that joint at the minimiser lie on the box boundary
-   (within ``boundary_rtol`` of the box width); one-dimensional sweeps of each gain over its range
-   around the best compromise, and whether that joint's IAE is smallest at a bound.
+   NSGA-II run (pymoo; its first population holds the uniform gain vectors of 4) and whether the
+   gains of that joint at the minimiser lie on the box boundary (within ``boundary_rtol`` of the
+   box width); one-dimensional sweeps of each gain over its range around the best compromise, and
+   whether that joint's IAE is smallest at a bound.
 2. *Outside the box*: fixed out-of-box gain vectors (scaled uniform vectors, the paper's Table 1
    when the robot has it), evaluated with ``allow_out_of_bounds=True``, and how many points of the
    in-box front each Pareto-dominates.
@@ -284,9 +285,10 @@ def check_validity(robot: str = "puma560", scenario: "str | Scenario" = "realist
 
     # --- search: NSGA-II, then random sampling at the same number of evaluations. NSGA-II starts
     # from the 1-D family of uniform gain vectors (the trivial baseline below) and random vectors:
-    # where the stable region is a small part of the box (a few % per joint, 0.05^7 for the 7
-    # joints of the Panda), a random start never meets it, and the check would judge the box by
-    # what an unlucky search left there (found on the Panda, 2026-12-16).
+    # the nominally stable part of a joint's (kp, kd) box is 4-17 % (measured on the PUMA 560 and
+    # the Panda), so of the whole box 2.6e-6 (PUMA 560) and 3e-9 (Panda, 7 joints): a random start
+    # can miss the good loops, and the check would judge the box by what an unlucky search left
+    # there (found on the Panda, 2026-12-16).
     U = lo + np.linspace(0.0, 1.0, B["n_uniform"] + 1)[1:, None] * (hi - lo)
     X0 = np.vstack([U[: B["pop_size"]], rng.uniform(lo, hi, (max(B["pop_size"] - len(U), 0), sc.n_var))])
     Xg, Fg, Dg = _nsga2(sc, B["pop_size"], B["n_gen"], seed, X0)
