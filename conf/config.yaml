@@ -17,7 +17,6 @@ defaults:
   - experiment: null   # after _self_, so that an experiment's values override the defaults below
   - override hydra/job_logging: none   # the app prints its progress; no empty per-run log file
   - override hydra/sweeper: puma_bench   # Hydra's basic sweeper, each distinct config composed once
-  - override hydra/sweeper: compose_once   # Hydra's basic sweeper, each distinct config composed once
 
 experiment_name: adhoc     # set by conf/experiment/*.yaml; names the output folder
 seed: 0                    # seeds the back end's generator (same seed + config = same bits)

@@ -16,7 +16,9 @@ budget:
   # at the end point of the grid is a minimum within boundary_rtol of the bound.
   n_sweep: 21
   # 1-D family of uniform gain vectors x = lower + s (upper - lower), s = 1/n .. 1 (trivial baseline);
-  # they are also the first n_uniform individuals of NSGA-II's initial population (the rest random).
+  # they are also in NSGA-II's initial population (all of them and random vectors for the rest, or
+  # pop_size of them evenly spread if pop_size < n_uniform), so NSGA-II's HV below is at least the
+  # best uniform vector's by construction.
   n_uniform: 50
   # Front points re-evaluated with eps halved and with the substeps doubled (a seeded subsample
   # beyond this; the doubled substeps cost two simulations each).

@@ -3,7 +3,8 @@
 Same algorithm and stage order as :func:`puma_bench.simulation.closed_loop` (quintic reference,
 computed-torque law = RNEA of the controller's model, zero-order hold or continuous control; for the
 digital controller its sample (encoder quantisation, measured or backward-difference velocity) and
-its hold buffer of ``delay_periods`` <= ``MAX_DELAY`` periods; torque saturation, smoothed friction,
+its hold buffer of ``delay_periods`` <= ``MAX_DELAY`` periods and the drive's torque-rate limit;
+torque saturation, smoothed friction,
 plant forward dynamics = ABA, fixed-step RK4 with ``substeps`` per sample, IAE at t_k = k dt,
 divergence detection and parking), for serial chains of revolute joints.
 Results equal the Pinocchio path to rounding (~1e-11 relative IAE, FMA contraction included).

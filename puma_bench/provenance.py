@@ -33,9 +33,15 @@ def _versions(packages: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
     return tuple(out.items())
 
 
+#: what "the code" is, for mark_dirty: the package, its configs, the Hydra plugin, the packaging
+#: (not reports/ or the READMEs: regenerating a committed report must not mark its own code dirty)
+CODE_PATHS = ("puma_bench", "conf", "hydra_plugins", "pyproject.toml")
+
+
 def git_commit(where: Path | None = None, *, mark_dirty: bool = False) -> str | None:
     """HEAD of the checkout holding ``where`` (default: this package), None outside a git checkout or
-    without git; ``mark_dirty`` appends " (with uncommitted changes)" when tracked files differ."""
+    without git; ``mark_dirty`` appends " (with uncommitted changes)" when tracked files of the code
+    (:data:`CODE_PATHS`) differ from HEAD."""
     cwd = Path(where) if where is not None else Path(__file__).resolve().parent
     try:
         res = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, cwd=cwd)
@@ -43,8 +49,9 @@ def git_commit(where: Path | None = None, *, mark_dirty: bool = False) -> str | 
         if not head:
             return None
         if mark_dirty:
-            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                                   text=True, timeout=10, cwd=cwd).stdout.strip()
+            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                    *(f":(top){p}" for p in CODE_PATHS)],
+                                   capture_output=True, text=True, timeout=10, cwd=cwd).stdout.strip()
             head += " (with uncommitted changes)" if dirty else ""
         return head
     except (OSError, subprocess.SubprocessError):

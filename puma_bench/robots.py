@@ -117,9 +117,9 @@ def torque_limits(robot: "str | Mapping" = "puma560") -> np.ndarray:
 
 def torque_rate_limits(robot: "str | Mapping" = "puma560") -> "np.ndarray | None":
     """Joint torque-rate limits of the robot's drives, N m/s (``torque_rate_limits`` of the robot
-    file: n positive numbers), or None where the file gives none (no published limit)."""
+    file: n positive numbers), or None where the file gives none or null (no published limit)."""
     data = robot_data(robot)
-    if "torque_rate_limits" not in data:
+    if data.get("torque_rate_limits") is None:
         return None
     n = load_robot(data).nv
     out = _positive_numbers(data["torque_rate_limits"], n)

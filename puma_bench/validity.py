@@ -290,7 +290,8 @@ def check_validity(robot: str = "puma560", scenario: "str | Scenario" = "realist
     # can miss the good loops, and the check would judge the box by what an unlucky search left
     # there (found on the Panda, 2026-12-16).
     U = lo + np.linspace(0.0, 1.0, B["n_uniform"] + 1)[1:, None] * (hi - lo)
-    X0 = np.vstack([U[: B["pop_size"]], rng.uniform(lo, hi, (max(B["pop_size"] - len(U), 0), sc.n_var))])
+    pick = U if len(U) <= B["pop_size"] else U[np.linspace(0, len(U) - 1, B["pop_size"]).round().astype(int)]
+    X0 = np.vstack([pick, rng.uniform(lo, hi, (B["pop_size"] - len(pick), sc.n_var))])
     Xg, Fg, Dg = _nsga2(sc, B["pop_size"], B["n_gen"], seed, X0)
     ev.n += len(Fg)
     Xr = rng.uniform(lo, hi, (len(Fg), sc.n_var))
@@ -416,7 +417,8 @@ def check_validity(robot: str = "puma560", scenario: "str | Scenario" = "realist
     s_best = int(np.argmax(hu))
     rows.append({"baseline": f"best uniform gain vector (s = {(s_best + 1) / B['n_uniform']:.3g} of the box)",
                  "evaluations": len(U), "points": 1, "hv": hu[s_best], "method": "exact"})
-    for label, FF, DD in (("random search", Fr, Dr), ("NSGA-II (all evaluated)", Fg, Dg),
+    for label, FF, DD in (("random search", Fr, Dr),
+                          ("NSGA-II (all evaluated; its start holds the uniform vectors)", Fg, Dg),
                           ("random + NSGA-II front", Ff, np.zeros(len(Ff), bool))):
         G = FF[~DD]
         G = G[nondominated(G)] if len(G) else G

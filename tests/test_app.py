@@ -155,7 +155,7 @@ def test_help_is_short_and_names_every_group_option(tmp_path):
     proc = run_app(["--help"], tmp_path)
     lines = proc.stdout.splitlines()
     assert len(lines) < 80, len(lines)
-    # conf/hydra holds the study's sweeper config: Hydra's own group, listed by --hydra-help
+    # conf/hydra holds the app's sweeper config: Hydra's own group, listed by --hydra-help
     for group in sorted(p.name for p in conf_dir().iterdir()
                         if p.is_dir() and not p.name.startswith("_") and p.name != "hydra"):
         (line,) = [line for line in lines if line.startswith(f"{group}: ")]

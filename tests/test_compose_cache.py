@@ -34,16 +34,17 @@ def loaders(request):
     hydra_loader, cached = ConfigLoaderImpl(config_search_path=path), ComposeOnceLoader(config_search_path=path)
     ComposeOnceLoader._templates.clear()
     master = hydra_loader.load_configuration("config", [request.param], RunMode.MULTIRUN)
-    yield hydra_loader, cached, master
+    yield hydra_loader, cached, master, request.param
     ComposeOnceLoader._templates.clear()
     GlobalHydra.instance().clear()
 
 
 def test_derived_configs_equal_hydra_composes(loaders):
-    hydra_loader, cached, master = loaders
-    for job in JOBS:
+    hydra_loader, cached, master, experiment = loaders
+    for job in ([experiment] + j for j in JOBS):   # as Hydra's sweeper lists a job: every task override
         want = hydra_loader.load_sweep_config(master, list(job))
         got = cached.load_sweep_config(master, list(job))
+        assert got.experiment_name == experiment.split("=")[1]
         a, b = OmegaConf.to_container(want, resolve=False), OmegaConf.to_container(got, resolve=False)
         assert a == b, job
         assert (got.seed, got.pop_size, got.n_gen) == tuple(
@@ -55,7 +56,7 @@ def test_derived_configs_equal_hydra_composes(loaders):
 
 
 def test_a_key_given_twice_or_a_non_plain_value_is_composed(loaders):
-    hydra_loader, cached, master = loaders
+    hydra_loader, cached, master, _ = loaders
     for job in (["seed=1", "seed=2"], ["+extra_key=3", "seed=1"], ["pop_size=20", "n_gen=1"], ["pop_size=20", "n_gen=2"]):
         want = hydra_loader.load_sweep_config(master, list(job))
         got = cached.load_sweep_config(master, list(job))

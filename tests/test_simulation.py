@@ -129,33 +129,35 @@ def test_torque_saturation_is_respected():
     np.testing.assert_allclose(simulate(np.full((1, 12), 100.0), sc, evaluator="numba").iae, res.iae[:1], rtol=1e-9)
 
 
-@pytest.mark.parametrize("delay", [0, 1])
+@pytest.mark.parametrize("delay", [0, 1, 2])
 def test_torque_rate_limit_is_respected_and_binds(delay):
-    # the Panda's drives accept at most 1000 N m/s (libfranka kMaxTorqueRate): the applied torque
-    # moves by at most 1000 dt = 10 N m from one period to the next, from the torque at rest on.
-    # Starting at q = 0, away from the trajectory, asks for large torque steps (a tracking loop
-    # with stable gains never does: its torque changes by < 10 N m per period)
-    sc = dataclasses.replace(load_scenario("realistic", robot="panda"), delay_periods=delay, initial_state="zero")
-    step = sc.torque_rate_limit * sc.dt
-    np.testing.assert_array_equal(step, 10.0)
-    X = np.random.default_rng(4).uniform(sc.gain_lower, 0.4 * sc.gain_upper, (6, sc.n_var))
+    # the applied torque moves by at most rate x dt from one period to the next, from the torque at
+    # rest on. The Panda's own 1000 N m/s (libfranka kMaxTorqueRate) binds only on loops that
+    # chatter (next test); 300 N m/s (3 N m per period) binds on loops that track, so that the two
+    # evaluators are compared on real, non-diverged trajectories where the limit acts
+    sc = load_scenario("realistic", robot="panda")
+    np.testing.assert_array_equal(sc.torque_rate_limit * sc.dt, 10.0)
+    sc = dataclasses.replace(sc, delay_periods=delay, torque_rate_limit=np.full(7, 300.0))
+    step = 3.0
+    X = np.random.default_rng(4).uniform(sc.gain_lower, 0.2 * sc.gain_upper, (6, sc.n_var))
     res = simulate(X, sc, evaluator=EVALUATOR, record=True)
+    assert (~res.diverged).sum() >= 2                             # measured: 6, 5, 2 of 6 for delay 0, 1, 2
     rest = simulate(X, dataclasses.replace(sc, n_samples=1, delay_periods=0, torque_rate_limit=None),
                     evaluator=EVALUATOR, record=True).tau[:1]          # the torque computed at rest at t = 0
-    change = np.abs(np.diff(np.concatenate([rest, res.tau]), axis=0))
+    ok = ~res.diverged
+    change = np.abs(np.diff(np.concatenate([rest, res.tau]), axis=0))[:, ok]
     assert np.all(change <= step * (1 + 1e-12))
-    assert np.isclose(change, step).sum() > 10              # it binds
-    # without the limit the same loop asks for faster changes; and both evaluators agree with it on
+    assert np.isclose(change, step).sum() > 100             # it binds
+    # without the limit the same loops ask for faster changes; both evaluators agree with it on
     free = simulate(X, dataclasses.replace(sc, torque_rate_limit=None), evaluator=EVALUATOR, record=True)
-    assert np.abs(np.diff(free.tau, axis=0)).max() > 2 * step.max()
+    assert np.abs(np.diff(free.tau, axis=0)).max() > step
     fast = simulate(X, sc, evaluator="numba")
     np.testing.assert_array_equal(fast.diverged, res.diverged)
     np.testing.assert_allclose(fast.iae, res.iae, rtol=1e-9, atol=1e-12)
-    # a limit no change reaches is no limit (to rounding: prev + (tau - prev) is tau within an ulp,
-    # which this loop, starting on torque saturation, grows to ~1e-8)
+    assert np.abs(res.iae - free.iae)[ok].max() > 1e-3 * free.iae.max()   # and the limit changes the motion
+    # a limit no change reaches is no limit (to rounding: prev + (tau - prev) is tau within an ulp)
     loose = dataclasses.replace(sc, torque_rate_limit=np.full(7, 1e9))
-    np.testing.assert_allclose(simulate(X, loose, evaluator="numba").iae, free.iae, rtol=1e-6)
-    assert np.abs(res.iae - free.iae).max() > 1e-3 * free.iae.max()          # and the real one matters
+    np.testing.assert_allclose(simulate(X, loose, evaluator="numba").iae, free.iae, rtol=1e-9)
 
 
 def test_the_rate_limit_leaves_a_stable_loop_alone_and_stops_chatter():

@@ -14,10 +14,13 @@ friction:
   coulomb_pos: [0.87, 0.87, 0.87, 0.87, 0.12, 0.12, 0.12]
   coulomb_neg: [-0.87, -0.87, -0.87, -0.87, -0.12, -0.12, -0.12]
 torque_limits: from_urdf      # [87, 87, 87, 87, 12, 12, 12] N m
-# The drives' torque-rate limit, N m/s: libfranka's kMaxTorqueRate (include/franka/rate_limiting.h,
-# 1000 - kLimitEps per joint), what the Franka Control Interface accepts; libfranka's limitRate clips
-# each command's change to it. Applied per control period in the digital loop (a change of at most
-# 1000 x dt = 10 N m per 10 ms period; the 1 kHz ramp inside the period is not modelled).
+# The drives' torque-rate limit, N m/s: libfranka's kMaxTorqueRate (include/franka/rate_limiting.h:
+# 1000 per joint, less kLimitEps = 1e-3 as a tolerance), what the Franka Control Interface accepts;
+# libfranka's limitRate clips each command's change to it. Applied per control period in the
+# digital loop (a change of at most 1000 x dt = 10 N m per 10 ms period; the 1 kHz ramp inside the
+# period is not modelled). Approximation: the FCI limits the user's command, which excludes the
+# gravity torque the robot adds itself; here the limit acts on the whole computed torque (gravity
+# changes smoothly along the trajectory, by < 10 N m per period on a stable loop).
 # Without it, on this light arm (12 N m on a wrist of ~0.1 kg m^2) a nominally unstable loop
 # chatters from limit to limit and tracks well, so the front would be made of chattering,
 # chaotic loops whose IAE the RK4 step size governs (python -m puma_bench.validity, 2026-12-16:

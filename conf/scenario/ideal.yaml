@@ -17,7 +17,7 @@ plant:
   payload: 0.0               # kg at the flange, unknown to the controller's model
   friction: false            # the robot's motor friction on the plant (never compensated)
   coulomb_smoothing: 0.05    # rad/s, eps in tanh(qd/eps) (unused without friction)
-  torque_saturation: false   # clip the commanded torque to the robot's torque_limits
+  torque_saturation: false   # the drives' limits: clip to the robot's torque_limits (and, in a digital loop, its torque_rate_limits)
 controller:
   payload: 0.0               # kg the controller's model assumes at the flange
 gains:
