@@ -237,25 +237,33 @@ def section_e2e(args) -> None:
           f"at start, {os.cpu_count()} cores")
     k0 = _kernel_time(n, pop, gens, args.scenario)
     print(f"  kernel alone, 1 thread, {n * pop * (gens + 1):,} simulations in batches of {pop}: {k0:.1f} s")
-    variants = [(python, label, extra) for python in pythons
-                for label, extra in (("as typed", []), ("hydra/launcher=basic", ["hydra/launcher=basic"]),
-                                     ("hydra/launcher=joblib", ["hydra/launcher=joblib"]))]
+    launchers = {"as typed": [], "basic": ["hydra/launcher=basic"], "joblib": ["hydra/launcher=joblib"]}
+    unknown = sorted(set(args.e2e_variants) - set(launchers))
+    if unknown:
+        raise SystemExit(f"--e2e-variants: unknown {', '.join(unknown)}; allowed: {', '.join(launchers)}")
+    variants = [(python, " ".join(launchers[v]) or v, launchers[v]) for python in pythons
+                for v in launchers if v in args.e2e_variants]
+    # This shared machine's speed drifts by 20-40 % within minutes, so each sweep is set against the
+    # kernel timed right before and right after it (one run's simulations, 1/n of the sweep's, scaled
+    # by n; the mean of the two), and the rounds alternate their order.
     best: dict[tuple[str, str], tuple] = {}
-    for rep in range(args.e2e_repeats):   # round robin: a slow spell of the shared machine hits every variant
-        for python, label, extra in variants:
+    for rep in range(args.e2e_repeats):
+        for python, label, extra in (variants if rep % 2 == 0 else variants[::-1]):
+            before = n * _kernel_time(1, pop, gens, args.scenario)
             wall, runs, status, mb = _sweep_time(python, n, extra)
-            print(f"  {python}: {label:<22} {wall:6.1f} s wall, {runs} runs, recordings {mb:5.1f} MB, {status}"
+            after = n * _kernel_time(1, pop, gens, args.scenario)
+            kernel_s = (before + after) / 2
+            ratio = wall / kernel_s
+            print(f"  {python}: {label:<22} {wall:6.1f} s wall, {runs} runs, recordings {mb:5.1f} MB, {status}; "
+                  f"kernel beside it {before:.1f} / {after:.1f} s: {ratio:.2f}x"
                   + (f" (repeat {rep + 1})" if args.e2e_repeats > 1 else ""), flush=True)
-            prev = best.get((python, label))   # the fastest sweep that succeeded (a failed one never wins)
-            if prev is None or (status == "ok", -wall) > (prev[4] == "ok", -prev[2]):
-                best[python, label] = (python, label, wall, runs, status, mb)
-    rows = list(best.values())
-    k1 = _kernel_time(n, pop, gens, args.scenario)
-    kernel_s = min(k0, k1)   # the kernel measured before and after the sweeps: the less loaded of the two
-    print(f"  kernel alone again: {k1:.1f} s; ratio sweep wall / kernel ({kernel_s:.1f} s, the smaller)"
+            prev = best.get((python, label))   # the best ratio of a sweep that succeeded (a failed one never wins)
+            if prev is None or (status == "ok", -ratio) > (prev[4] == "ok", -prev[6]):
+                best[python, label] = (python, label, wall, runs, status, mb, ratio)
+    print("  ratio sweep wall / kernel beside it"
           + (f", the best of {args.e2e_repeats} sweeps each:" if args.e2e_repeats > 1 else ":"))
-    for python, label, wall, runs, status, mb in rows:
-        print(f"    {python}: {label:<22} {wall / kernel_s:5.2f}x")
+    for python, label, wall, runs, status, mb, ratio in best.values():
+        print(f"    {python}: {label:<22} {ratio:5.2f}x ({wall:.1f} s)")
     print(f"  load average {os.getloadavg()[0]:.1f} at end")
 
 
@@ -272,7 +280,9 @@ def main(argv=None) -> None:
     ap.add_argument("--loop-subset", type=int, default=50, help="individuals timed for the per-individual loop")
     ap.add_argument("--generations", type=int, default=100, help="generations for the optimizer/tracking sections")
     ap.add_argument("--e2e-runs", type=int, default=10, help="seeds of the end-to-end sweep (seed=0..n-1)")
-    ap.add_argument("--e2e-repeats", type=int, default=1, help="sweeps per variant, round robin (the best is kept)")
+    ap.add_argument("--e2e-repeats", type=int, default=1, help="sweeps per variant, rounds in alternating order (the best ratio is kept)")
+    ap.add_argument("--e2e-variants", nargs="+", default=["as typed", "basic", "joblib"],
+                    help="launchers of the end-to-end sweep: 'as typed' (the app's), basic, joblib")
     ap.add_argument("--e2e-python", nargs="*", default=[],
                     help="more interpreters for the end-to-end section (e.g. another checkout's .venv/bin/python)")
     args = ap.parse_args(argv)

@@ -3,6 +3,7 @@ of its jobs."""
 
 from __future__ import annotations
 
+import contextlib
 import time
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,31 @@ class SweepOutputs(Callback):
         global _pending
         _pending = (Path(config.hydra.sweep.dir), time.time())
 
+    @staticmethod
+    def _start(sweep: Path, merge_now: bool, report_now: bool, stack: contextlib.ExitStack) -> Any:
+        """What runs beside the report: its figure workers, then the merge in a thread (mostly rerun's CLI
+        and file hashing, beside the report's Python). The workers are forked first, while this process
+        has no other thread (:func:`puma_bench.report.figures.drawing`); ``build_report`` uses them.
+        Only when the report is already imported (the app's launcher does that while the jobs run):
+        otherwise its import (about 4 s) overlaps the merge instead, and the figures are drawn here.
+        Returns the merge's future, or None."""
+        import sys
+
+        if report_now and "puma_bench.report" in sys.modules:
+            from .report import figures
+
+            stack.enter_context(figures.drawing(figures.figure_workers()))
+        if not merge_now:
+            return None
+        # imported here, not in the thread: two threads importing rerun and pandas at once
+        import concurrent.futures
+
+        from .tracking import merge  # noqa: F401
+
+        pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="merge")
+        stack.callback(pool.shutdown, wait=False)
+        return pool.submit(_merge, sweep)
+
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         from . import results
         from .runs import index_digest
@@ -50,31 +76,23 @@ class SweepOutputs(Callback):
         if merge_now and stamp.get("sweep.rrd") == digest and merged.is_file():
             lines.append(f"merged recording: {shown(merged)} (up to date)")
             merge_now = False
-        merging = None
-        if merge_now:
-            # the merge (mostly rerun's CLI and file hashing) runs beside the report (mostly Python): two
-            # cores. Imported here, not in the thread: two threads importing rerun and pandas at once
-            import concurrent.futures
-
-            from .tracking import merge  # noqa: F401
-
-            pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="merge")
-            merging = pool.submit(_merge, sweep)
-            pool.shutdown(wait=False)
-        report_error = None
-        if stamp.get("report.md") == digest and report.is_file():
+        report_now = not (stamp.get("report.md") == digest and report.is_file())
+        if not report_now:
             lines.append(f"report: {shown(report)} (up to date)")
-        else:
-            from .report import build_report
+        with contextlib.ExitStack() as stack:
+            report_error = None
+            merging = self._start(sweep, merge_now, report_now, stack)
+            if report_now:
+                from .report import build_report
 
-            try:
-                with slow_step("writing the report", after=False) as step:
-                    report = build_report([sweep], report)
-                lines.append(f"report: {shown(report)} ({step.seconds:.1f} s)")
-                stamp["report.md"] = digest
-                results.write_json(stamp, sweep / STAMP)
-            except Exception as err:
-                report_error = err
+                try:
+                    with slow_step("writing the report", after=False) as step:
+                        report = build_report([sweep], report)
+                    lines.append(f"report: {shown(report)} ({step.seconds:.1f} s)")
+                    stamp["report.md"] = digest
+                    results.write_json(stamp, sweep / STAMP)
+                except Exception as err:
+                    report_error = err
         if merging is not None:
             try:
                 merged, seconds = merging.result()
@@ -89,10 +107,13 @@ class SweepOutputs(Callback):
             raise report_error
         # what the finished sweep was: a resume of the very same call finds it here (resume_finished)
         overrides = list(config.hydra.overrides.task) + list(config.hydra.overrides.hydra)
+        from .runs import index
+
+        rows = index([sweep])   # every run's status, verified once, for the stamp and the table
         stamp["call"] = {"overrides": _call_key(overrides), "conf": conf_digest(), "index": digest,
-                         "complete": all(results.run_status(d)[0] == "complete" for d in results.find_runs([sweep]))}
+                         "complete": all(r["status"] == "complete" for r in rows)}
         results.write_json(stamp, sweep / STAMP)
-        print_table(sweep, started)
+        print_table(sweep, started, rows)
         for line in lines:
             say(line)
         _pending = None
@@ -162,12 +183,13 @@ def resume_finished(overrides: list[str]) -> bool:
     return True
 
 
-def print_table(sweep: Path, started: float | None = None) -> None:
+def print_table(sweep: Path, started: float | None = None, rows: list[dict] | None = None) -> None:
     """The sweep's jobs, one line each: job, overrides, final HV, archive HV, time (s), status
-    (``complete (kept)``: finished before this call started, skipped)."""
+    (``complete (kept)``: finished before this call started, skipped). ``rows``: the sweep's
+    :func:`puma_bench.runs.index`, if the caller has it."""
     from .runs import format_table, index
 
-    rows = index([sweep])
+    rows = index([sweep]) if rows is None else [dict(r) for r in rows]
     for r in rows:
         num, _, overrides = Path(r["path"]).name.partition("_")
         r["job"], r["overrides"] = (int(num), overrides) if num.isdigit() else (None, Path(r["path"]).name)

@@ -35,6 +35,7 @@ import logging
 import multiprocessing
 import os
 import sys
+import threading
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any, Sequence
@@ -45,7 +46,7 @@ from hydra.plugins.launcher import Launcher
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, open_dict
 
-from .threads import JOBS_AT_ONCE, available_cores   # the env variable resolve_num_threads reads in a worker
+from .threads import JOBS_AT_ONCE, available_cores, threads_per_job   # JOBS_AT_ONCE: read in a worker
 
 log = logging.getLogger(__name__)
 
@@ -105,6 +106,17 @@ def _compile_once(config: DictConfig, threads_per_job: int) -> None:
         say(f"compiled in {kernel.warmup(parallel=False):.1f} s")
 
 
+def _warm_up_sweep_end() -> None:
+    """Import what the sweep's end needs in this process (the report: pandas, scipy, matplotlib; about 4 s),
+    while the workers run the jobs, so that the report starts at once when they are done."""
+    import importlib
+
+    try:
+        importlib.import_module("puma_bench.report")
+    except Exception:  # noqa: BLE001 - only a head start: the callback imports it again and reports the error
+        pass
+
+
 class PoolLauncher(Launcher):
     """``n_jobs`` jobs at once (``auto``: one per core of this process's CPU affinity) in forked workers."""
 
@@ -150,16 +162,20 @@ class PoolLauncher(Launcher):
             os.environ[JOBS_AT_ONCE] = "1"
             return [self.run_one(initial_job_idx + i, o) for i, o in enumerate(job_overrides)]
         num_threads = self.config.get("num_threads", "auto")   # a job's threads (puma_bench.threads)
-        threads = max(1, available_cores() // workers) if num_threads == "auto" else int(num_threads)
+        threads = threads_per_job(workers) if num_threads == "auto" else int(num_threads)
         sys.stdout.flush()   # a line buffered here would be printed again by every worker
         sys.stderr.flush()
         _compile_once(self.config, threads)
         _ACTIVE = self
         stop: list[_Exit] = []
+        warm: threading.Thread | None = None
         try:
             with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
                                      initializer=_worker_init, initargs=(workers,)) as pool:
                 futures = [pool.submit(_job, initial_job_idx + i, list(o)) for i, o in enumerate(job_overrides)]
+                # every worker is forked by the first submit (fork context): a thread is safe from here on
+                warm = threading.Thread(target=_warm_up_sweep_end, name="puma_bench-warm-up", daemon=True)
+                warm.start()
                 try:
                     for f in as_completed(futures):
                         if f.cancelled():
@@ -175,6 +191,8 @@ class PoolLauncher(Launcher):
                     raise
         finally:
             _ACTIVE = None
+            if warm is not None:
+                warm.join()   # no import in progress when this process forks again (a later batch)
         if stop:
             raise SystemExit(stop[0].code)
         return [f.result() for f in futures]

@@ -34,6 +34,19 @@ def _parent_gone(pid: int) -> bool:
     return False
 
 
+def watch_parent(ppid: int, root_pid: int | None = None, poll: float = 0.5) -> None:
+    """Exit this process (code 70) when its parent is no longer ``ppid`` (it died: the child was
+    re-parented) or ``root_pid`` is gone; a daemon thread polls every ``poll`` s. For the pool
+    initializers of worker processes (the app's launcher, the report's figure workers)."""
+    def watch() -> None:
+        while True:
+            time.sleep(poll)
+            if os.getppid() != ppid or (root_pid is not None and _parent_gone(root_pid)):
+                os._exit(70)   # nothing left to report to; exit at once, without joining threads
+
+    threading.Thread(target=watch, name="puma_bench-parent-watch", daemon=True).start()
+
+
 def die_with_parent(poll: float = 0.5) -> bool:
     """In a worker (a process other than the app's main one): exit when the main process dies.
     Returns True if armed (idempotent; a no-op in the main process, where nohup must keep working)."""
@@ -41,14 +54,6 @@ def die_with_parent(poll: float = 0.5) -> bool:
     root = os.environ.get(ENV)
     if _armed or root is None or int(root) == os.getpid():
         return False
-    root_pid, ppid = int(root), os.getppid()
-
-    def watch() -> None:
-        while True:
-            time.sleep(poll)
-            if os.getppid() != ppid or _parent_gone(root_pid):
-                os._exit(70)   # nothing left to report to; exit at once, without joining threads
-
-    threading.Thread(target=watch, name="puma_bench-parent-watch", daemon=True).start()
+    watch_parent(os.getppid(), int(root), poll)
     _armed = True
     return True

@@ -243,6 +243,11 @@ def read_summary(run_dir: Path) -> dict | None:
     return summary if status == "complete" else None
 
 
+def status_and_summary(path: Path) -> tuple[str, str, dict | None]:
+    """:func:`run_status` and, for a complete run, its verified summary (else None): one verification."""
+    return _status(Path(path))
+
+
 def run_status(path: Path) -> tuple[str, str]:
     """(status, reason) of a run folder: status is ``complete`` (summary says so and every file
     matches its recorded size and SHA-256 and passes the schema), ``corrupt`` (summary says complete

@@ -46,8 +46,7 @@ def _from_config(cfg: dict | None) -> dict[str, Any]:
 
 def run_row(run_dir: Path) -> dict[str, Any]:
     """One run's row (COLUMNS, plus ``reason`` and ``path``); missing values are None, never NaN."""
-    status, reason = results.run_status(run_dir)
-    summary = results.read_summary(run_dir) if status == "complete" else None
+    status, reason, summary = results.status_and_summary(run_dir)   # verified once (sizes, SHA-256, schema)
     row: dict[str, Any] = dict.fromkeys(COLUMNS)
     row.update(_from_config(results.read_run_config(run_dir)))
     if summary is not None:
@@ -61,8 +60,11 @@ def run_row(run_dir: Path) -> dict[str, Any]:
 
 
 def index(paths) -> list[dict[str, Any]]:
-    """The rows of every run folder at or below ``paths`` (sorted by folder)."""
-    return [run_row(d) for d in results.find_runs(paths)]
+    """The rows of every run folder at or below ``paths`` (sorted by folder), read on one thread per core
+    (checking a run is mostly hashing and reading parquet, which release the GIL)."""
+    from .cores import in_threads
+
+    return in_threads(run_row, results.find_runs(paths))
 
 
 def index_digest(paths) -> str:

@@ -22,17 +22,16 @@ from __future__ import annotations
 import os
 from typing import Any, Mapping
 
+from .cores import available_cores
+
 
 #: jobs the app's launcher (puma_bench.launcher) runs at once, set in each of its workers
 JOBS_AT_ONCE = "PUMA_BENCH_JOBS_AT_ONCE"
 
 
-def available_cores() -> int:
-    """Cores this process may run on (its CPU affinity), at least 1."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):  # pragma: no cover - no sched_getaffinity on this platform
-        return max(1, os.cpu_count() or 1)
+def threads_per_job(jobs_at_once: int, cores: int | None = None) -> int:
+    """Evaluator threads of each of ``jobs_at_once`` jobs sharing the cores: ``cores // jobs``, at least 1."""
+    return max(1, (available_cores() if cores is None else int(cores)) // max(1, int(jobs_at_once)))
 
 
 def resolve_num_threads(value: Any, launcher: Mapping | None = None, cores: int | None = None) -> int:
@@ -46,7 +45,7 @@ def resolve_num_threads(value: Any, launcher: Mapping | None = None, cores: int 
         return cores
     if target.endswith("PoolLauncher"):
         at_once = os.environ.get(JOBS_AT_ONCE, "1")
-        return max(1, cores // max(1, int(at_once) if at_once.isdigit() else 1))
+        return threads_per_job(int(at_once) if at_once.isdigit() else 1, cores)
     if "joblib" in target.lower():
         n_jobs = (launcher or {}).get("n_jobs") or -1
         n_jobs = int(n_jobs)

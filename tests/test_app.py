@@ -96,6 +96,21 @@ def test_seed_range_multirun_as_typed_basic_and_joblib_give_identical_results(tm
         assert_same_results(a[0], a[1])          # different seeds differ
 
 
+def test_the_app_launcher_forks_again_for_a_second_batch_after_its_warm_up(tmp_path):
+    """Two batches of two jobs, tracking on: the second fork comes after the first batch's warm-up thread
+    (the report's imports) has been joined, so it cannot inherit an import in progress; at the end the
+    report's figure workers are forked before the merge's thread starts, and both finish."""
+    proc = run_app(["experiment=smoke", "seed=0..3", "hydra.launcher.n_jobs=2", "hydra.sweeper.max_batch_size=2",
+                    "hydra.sweep.dir=" + str(tmp_path / "s")], tmp_path, timeout=600)
+    assert (tmp_path / "s" / "sweep.rrd").is_file() and "warning" not in proc.stderr.lower(), proc.stderr[-2000:]
+    assert (proc.stdout + proc.stderr).count("Launching 2 jobs locally, 2 at a time") == 2, proc.stdout
+    assert [read_summary(p)["seed"] for p in runs_below(tmp_path / "s")] == [0, 1, 2, 3]
+    timing = [line for line in (tmp_path / "s" / "report.md").read_text().splitlines() if "Report time" in line]
+    from puma_bench.cores import available_cores
+
+    assert ("waiting for the figure workers" in timing[0]) == (available_cores() > 1), timing
+
+
 def test_submitit_local_launcher_gives_the_same_results(tmp_path):
     basic = tmp_path / "basic"
     run_app([*SMOKE, "seed=0..1", f"hydra.sweep.dir={basic}"], tmp_path)

@@ -14,7 +14,7 @@ PKG = Path(__file__).resolve().parents[1] / "puma_bench"
 # Lowest first; a module may import modules of its own layer or of a lower one. A name ending in
 # "." is a sub-package (every module below it). Same list as README, *Layout*.
 LAYERS = [
-    ("base", ["paths", "provenance", "schema", "pareto"]),
+    ("base", ["paths", "provenance", "schema", "pareto", "cores", "lifecycle"]),
     ("model", ["robots", "trajectory", "stability", "scenario"]),
     ("dynamics", ["simulation", "kernel"]),
     ("problem", ["interfaces", "problem"]),
@@ -23,7 +23,7 @@ LAYERS = [
     ("tracking", ["tracking."]),
     ("report", ["report."]),
     ("app", ["config", "console", "runs", "callbacks", "__main__", "bench", "validity", "study", "compose_cache",
-             "launcher", "folders", "preflight", "lifecycle", "threads", "puma_bench"]),
+             "launcher", "folders", "preflight", "threads", "puma_bench"]),
 ]
 
 # Known exceptions to the rule (none; an entry here needs a comment saying why).

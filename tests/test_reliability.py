@@ -341,6 +341,26 @@ def test_6_kill_9_of_a_sweep_leaves_no_worker(tmp_path, launcher):
     assert not [p for p in seen if _alive(p)]
 
 
+def test_6_kill_9_while_a_report_draws_leaves_no_figure_worker(tmp_path):
+    """The report's figure workers (forked by puma_bench.report.figures.drawing) exit when the process that
+    forked them is killed: none may outlive it holding an inherited lock (the sweep folder's)."""
+    code = ("import os, sys, time\n"
+            "from puma_bench.report import figures\n"
+            "with figures.drawing(2) as used:\n"
+            "    print(int(used), flush=True)\n"
+            "    time.sleep(120)\n")
+    parent = subprocess.Popen([sys.executable, "-c", code], cwd=tmp_path, stdout=subprocess.PIPE, text=True)
+    used = parent.stdout.readline().strip()
+    workers = _descendants(parent.pid)
+    assert used == "1" and len(workers) >= 2, (used, workers)   # two workers (and the pool's own helpers)
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(p) for p in workers):
+        time.sleep(0.25)
+    assert not [p for p in workers if _alive(p)]
+
+
 def test_6_a_killed_merge_leftover_is_removed_by_the_next_merge(finished_sweep, tmp_path):
     _, pristine = finished_sweep
     sweep = tmp_path / "sw"

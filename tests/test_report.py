@@ -350,6 +350,48 @@ def test_best_run_is_simulated_against_paper_table1(tmp_path):
     assert "| paper Table 1 (pinocchio) | " + " | ".join(f(v, 4) for v in ref) + " |" in text
 
 
+def _report_text(path):
+    """The report without what differs from one call to the next (date, timings, its own file names)."""
+    keep = [line for line in path.read_text().splitlines() if not line.startswith(("Generated ", "- Report time"))]
+    return "\n".join(keep).replace(path.stem, "STEM")
+
+
+def test_figure_workers_write_the_same_bytes_as_drawing_here(tmp_path):
+    """Figures pickled to forked workers before their first draw come out as the same PNG bytes, the best
+    run's constrained-layout figure included, and the report says it waited for the workers. The forked
+    report is built in a fresh interpreter: workers are forked only from a process with one thread."""
+    import subprocess
+    import sys
+
+    _grid_sweep(tmp_path / "sweep", n_few=0)
+    X = np.random.default_rng(1).uniform(20, 90, (4, 12))
+    F = np.array([[4.0, 4.0, 14.0, 0.008, 4.5, 3e-5], [2.0, 6.0, 15.0, 0.009, 4.0, 2e-5],
+                  [3.0, 5.0, 13.0, 0.010, 4.2, 4e-5], [5.0, 3.0, 16.0, 0.007, 4.8, 1e-5]])
+    write_run(tmp_path / "six" / "r", archive_F=F, archive_X=X, population_F=F, population_X=X, pop_size=4, n_gen=2)
+    code = ("import sys; from pathlib import Path; from puma_bench.report import build_report; "
+            "build_report([Path(sys.argv[1])], Path(sys.argv[2]), simulate=sys.argv[3] == '1', figure_workers=2)")
+    for root, sim in ((tmp_path / "sweep", False), (tmp_path / "six", True)):
+        here = build_report([root], tmp_path / f"{root.name}_here.md", simulate=sim, figure_workers=0)
+        forked = tmp_path / f"{root.name}_forked.md"
+        proc = subprocess.run([sys.executable, "-c", code, str(root), str(forked), "1" if sim else "0"],
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        assert "waiting for the figure workers" in forked.read_text().split("- Report time")[1].splitlines()[0]
+        assert "waiting for the figure workers" not in here.read_text()
+        assert _report_text(here) == _report_text(forked)
+        a = sorted((tmp_path / f"{root.name}_here_files").glob("*.png"))
+        b = sorted((tmp_path / f"{root.name}_forked_files").glob("*.png"))
+        assert [p.name for p in a] == [p.name for p in b] and len(a) >= (7 if sim else 5)
+        for x, y in zip(a, b):
+            assert x.read_bytes() == y.read_bytes(), x.name
+
+
+def test_figure_workers_auto_is_one_per_core_and_none_on_one_core():
+    from puma_bench.report.figures import figure_workers
+
+    assert [figure_workers(n) for n in (1, 2, 3, 8)] == [0, 2, 3, 4]
+
+
 def test_cli_writes_markdown_csv_and_states_the_command(tmp_path):
     from puma_bench.report.__main__ import main
 

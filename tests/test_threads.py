@@ -117,3 +117,22 @@ def test_the_app_launcher_sees_when_numbas_threading_layer_runs():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.split() == ["False", "True"]
+
+
+def test_in_threads_keeps_the_order_and_raises_the_first_error():
+    import threading
+
+    from puma_bench.cores import in_threads
+
+    names = in_threads(lambda i: (i * i, threading.current_thread().name), range(50))
+    assert [v for v, _ in names] == [i * i for i in range(50)]
+    if available_cores() > 1:   # one thread per core: the work really left the calling thread
+        assert all(n.startswith("in_threads") for _, n in names)
+
+    def boom(i):
+        if i in (7, 30):
+            raise ValueError(f"item {i}")
+        return i
+
+    with pytest.raises(ValueError, match="item 7"):
+        in_threads(boom, range(40))

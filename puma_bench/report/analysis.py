@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..cores import in_threads
 from ..metrics import best_compromise
 from . import indicators as ind
 from . import statistics as st
@@ -216,14 +217,13 @@ def build_section(key, runs: list[Run], opts: Options) -> Section:
     sec.hv_method, sec.mc_samples = method, (opts.mc_samples if method == "mc" else 0)
     R = ind.igd_reference(norm.front_normalised, opts.igd_max_ref, opts.mc_seed)
     sec.igd_ref_size = len(R)
-    for r, (ZA, ZP), (nda, ndp) in zip(usable, Zs, nd_sizes):
+    igd = in_threads(lambda Z: ind.igd_plus(Z, R) if len(Z) else float("nan"), [Z for pair in Zs for Z in pair])
+    for (r, (ZA, ZP), (nda, ndp)), igd_a, igd_p in zip(zip(usable, Zs, nd_sizes), igd[0::2], igd[1::2]):
         curve = engine.curve(ZA, r.found_at)
         hvp, hvp_se = engine.value(ZP)
         sec.results.append(RunIndicators(
             run=r, group=r.group_key(opts.group_by), Z_archive=ZA, Z_population=ZP, curve=curve,
-            hv_population=hvp, hv_population_se=hvp_se,
-            igd_plus_archive=ind.igd_plus(ZA, R) if len(ZA) else float("nan"),
-            igd_plus_population=ind.igd_plus(ZP, R) if len(ZP) else float("nan"),
+            hv_population=hvp, hv_population_se=hvp_se, igd_plus_archive=igd_a, igd_plus_population=igd_p,
             n_nd_population=ndp, n_nd_archive=nda,
         ))
     nonfinite = sum(not np.isfinite(x.igd_plus_archive) for x in sec.results)

@@ -1,9 +1,19 @@
 """The report's figures: matplotlib ``Figure`` objects on the Agg canvas (no pyplot, no global backend
 change), saved as PNG. Every function takes the analysed :class:`~.analysis.Section` and a path, and
-returns the path written (or None when there is nothing to draw)."""
+returns the path written (or None when there is nothing to draw).
+
+Drawing (text layout, rasterising, PNG encoding) is most of a report's time. Inside
+:func:`drawing` a figure is not drawn where it is built: it is pickled when saved, before anything
+has drawn it, and sent to worker processes that draw and write it while the report goes on (measured 2026-12-16 on a
+10-run sweep: 7 figures, 6-7 s of a 13 s report). A figure pickled before its first draw renders to
+the same PNG bytes as the original (tested: ``tests/test_report.py``).
+"""
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +23,8 @@ from scipy import stats
 from . import analysis as an
 
 DPI = 110
+
+_POOL: contextvars.ContextVar = contextvars.ContextVar("figure_pool", default=None)   # (executor, futures) or None
 
 
 def _colors(n):
@@ -24,8 +36,91 @@ def _colors(n):
 
 def _save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    active = _POOL.get()
+    if active is None:
+        fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    else:   # pickled here, before anything has drawn it; the caller may go on with the next figure
+        executor, futures = active
+        futures.append(executor.submit(_draw, pickle.dumps(fig), path))
     return path
+
+
+def _draw(blob: bytes, path: Path) -> None:
+    """In a figure worker: the pickled figure, drawn and written to ``path``."""
+    pickle.loads(blob).savefig(path, dpi=DPI, bbox_inches="tight")
+
+
+def figure_workers(cores: int | None = None) -> int:
+    """Worker processes for :func:`drawing` (``auto``): one per core, at most 4 (the report's own process
+    mostly waits for them once the analysis is done); 0 on one core, where a worker only adds work."""
+    from ..cores import available_cores
+
+    n = available_cores() if cores is None else int(cores)
+    return 0 if n <= 1 else min(4, n)
+
+
+def can_fork() -> bool:
+    """Whether this process may fork figure workers: Linux (fork is unsafe on macOS, absent on Windows),
+    no other Python thread (whose locks a child could inherit held), and numba's threading layer not
+    running (the app's launcher keeps the same rule: GNU OpenMP does not survive a fork)."""
+    import sys
+    import threading
+
+    par = sys.modules.get("numba.np.ufunc.parallel")
+    return (sys.platform.startswith("linux") and threading.active_count() == 1
+            and not getattr(par, "_is_initialized", False))
+
+
+@contextlib.contextmanager
+def drawing(workers: int):
+    """Within the block, figures passed to :func:`_save` are drawn and written by ``workers`` processes
+    (0: here, as they are built). On leaving, every figure of the block is on disk, or the first error
+    is raised. Inside another ``drawing`` block, the outer block's workers are used. Yields whether
+    the figures go to workers.
+
+    The workers are forked, so they start at once with matplotlib already imported and never re-run a
+    user's script (spawn would); only when :func:`can_fork`, else the figures are drawn here (as
+    when the fork fails). A worker exits when this process dies (:func:`puma_bench.lifecycle.watch_parent`),
+    so none outlives it holding an inherited file lock. Other threads started by libraries (BLAS pools,
+    rerun's) are not touched by a child that only draws with matplotlib."""
+    outer = _POOL.get()
+    executor = outer[0] if outer is not None else None
+    if executor is None and workers > 0 and can_fork():
+        import multiprocessing
+        import os
+        from concurrent.futures import ProcessPoolExecutor
+
+        from ..lifecycle import watch_parent
+
+        try:
+            executor = ProcessPoolExecutor(int(workers), mp_context=multiprocessing.get_context("fork"),
+                                           initializer=watch_parent, initargs=(os.getpid(),))
+            executor.submit(int).result()   # fork every worker now, while this is the only thread
+        except OSError:   # e.g. no memory for a fork: draw here
+            if executor is not None:
+                executor.shutdown(wait=True, cancel_futures=True)
+            executor = None
+    if executor is None:
+        yield False
+        return
+    futures: list = []
+    token = _POOL.set((executor, futures))
+    ok = False
+    try:
+        yield True
+        ok = True
+    finally:
+        _POOL.reset(token)
+        try:
+            if ok:
+                for fut in futures:
+                    fut.result()
+            else:
+                for fut in futures:
+                    fut.cancel()
+        finally:
+            if outer is None:
+                executor.shutdown(wait=True, cancel_futures=not ok)
 
 
 def eval_grid(members) -> np.ndarray:

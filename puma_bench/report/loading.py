@@ -178,8 +178,9 @@ def load_run(d: Path) -> Run | Skipped:
 def load_runs(paths) -> tuple[list[Run], list[Skipped]]:
     """All runs below ``paths``: (complete runs, skipped run folders)."""
     runs, skipped, first = [], [], {}
-    for d in find_run_dirs(paths):
-        r = load_run(d)
+    from ..cores import in_threads
+
+    for d, r in zip(dirs := find_run_dirs(paths), in_threads(load_run, dirs)):
         if not isinstance(r, Run):
             skipped.append(r)
             continue

@@ -603,7 +603,8 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
                  exact_max: int = 100, mc_samples: int = 2 ** 17, mc_seed: int = 0, simulate: bool = True,
                  min_runs: int = st.MIN_RUNS, command: str | None = None, title: str | None = None,
                  preamble: str = "", fixed_baselines: dict | None = None, grid: bool = False,
-                 equivalence_margin: float = 0.06, problem_notes: dict | None = None) -> Path:
+                 equivalence_margin: float = 0.06, problem_notes: dict | None = None,
+                 figure_workers: int | str = "auto") -> Path:
     """Read every run below ``paths`` and write ``out`` (markdown), ``<stem>_files/`` (PNGs) and
     ``<stem>.csv`` (long format: run x indicator x budget) beside it. Returns the markdown path.
 
@@ -615,7 +616,10 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     ({(scenario, robot): {label: (n_obj,) objectives}}: HV on each section's normalisation, in the
     first section and in the CSV as algorithm = label), ``grid`` (the pop x gen grid view of
     :mod:`.grid`, TOST at ``equivalence_margin``), ``problem_notes`` ({"scenario / robot": text} put
-    beside that problem in the grid headline, e.g. a failed validity check)."""
+    beside that problem in the grid headline, e.g. a failed validity check).
+
+    ``figure_workers``: processes that draw the PNGs while the report goes on (``auto``: one per core,
+    at most 4, none on one core; 0: drawn here; :func:`.figures.drawing`). The files are the same bytes."""
     t_start = time.perf_counter()
     # the code's state before the report writes anything: regenerating a committed report in place
     # overwrites tracked files, which must not mark the code that made it as modified
@@ -638,44 +642,51 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
             command += f" --hv-method {hv_method}"
     timings: dict = {}
 
-    t0 = time.perf_counter()
-    runs, skipped = load_runs(paths)
-    timings["loading"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    sections = an.analyse(runs, opts)
-    timings["indicators and statistics"] = time.perf_counter() - t0
-    # only now, after the runs passed every check (e.g. the pooling rule), is anything written
-    out.parent.mkdir(parents=True, exist_ok=True)
-    files_dir.mkdir(parents=True, exist_ok=True)
-    for old in files_dir.glob("*.png"):
-        old.unlink()
+    workers = fg.figure_workers() if figure_workers == "auto" else int(figure_workers)
+    # figures drawn by worker processes (forked now) while the rest is analysed and written
+    with fg.drawing(workers) as in_workers:
+        t0 = time.perf_counter()
+        runs, skipped = load_runs(paths)
+        timings["loading"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        sections = an.analyse(runs, opts)
+        timings["indicators and statistics"] = time.perf_counter() - t0
+        # only now, after the runs passed every check (e.g. the pooling rule), is anything written
+        out.parent.mkdir(parents=True, exist_ok=True)
+        files_dir.mkdir(parents=True, exist_ok=True)
+        for old in files_dir.glob("*.png"):
+            old.unlink()
 
-    first, grid_df = [], None
-    if preamble:
-        first.append(preamble)
-    fixed_rows = _fixed_rows(sections, fixed_baselines or {})
-    if fixed_rows:
-        first.append("## Fixed-point baselines (HV on each section's common normalisation)\n")
-        first.append(table(["problem", "baseline", "HV (one point)", "best run's archive HV", "runs whose archive HV "
-                            "exceeds it"], [[r["problem"], r["algorithm"], f(r["value"]), f(r["best"]),
-                                            f"{r['beaten_by']} of {r['n_runs']}"] for r in fixed_rows]))
-    if grid:
-        from . import grid as gr
+        first, grid_df = [], None
+        if preamble:
+            first.append(preamble)
+        fixed_rows = _fixed_rows(sections, fixed_baselines or {})
+        if fixed_rows:
+            first.append("## Fixed-point baselines (HV on each section's common normalisation)\n")
+            first.append(table(["problem", "baseline", "HV (one point)", "best run's archive HV", "runs whose archive HV "
+                                "exceeds it"], [[r["problem"], r["algorithm"], f(r["value"]), f(r["best"]),
+                                                f"{r['beaten_by']} of {r['n_runs']}"] for r in fixed_rows]))
+        if grid:
+            from . import grid as gr
 
-        grid_df = gr.grid_table(sections, baseline=opts.baseline.get("operators", "sbx_pm"),  # rows numbered from 0
-                                margin=equivalence_margin, min_runs=min_runs)
-        first += _grid_md(grid_df, files_dir, rel, equivalence_margin)
-    body = []
-    for sec in sections:
-        body += _section_md(sec, files_dir, rel, opts, timings)
-    t0 = time.perf_counter()
-    cells = suite.build_suite(sections, opts)
-    if suite.problem_count(sections) >= suite.MIN_PROBLEMS:
-        body += _suite_md(cells, sections, files_dir, rel, opts)
-    timings["suite"] = time.perf_counter() - t0
-    n_tests = sum(c.tested for s in sections for c in s.comparisons)
+            grid_df = gr.grid_table(sections, baseline=opts.baseline.get("operators", "sbx_pm"),  # rows numbered from 0
+                                    margin=equivalence_margin, min_runs=min_runs)
+            first += _grid_md(grid_df, files_dir, rel, equivalence_margin)
+        body = []
+        for sec in sections:
+            body += _section_md(sec, files_dir, rel, opts, timings)
+        t0 = time.perf_counter()
+        cells = suite.build_suite(sections, opts)
+        if suite.problem_count(sections) >= suite.MIN_PROBLEMS:
+            body += _suite_md(cells, sections, files_dir, rel, opts)
+        timings["suite"] = time.perf_counter() - t0
+        n_tests = sum(c.tested for s in sections for c in s.comparisons)
 
-    t0 = time.perf_counter()
+        t_wait = time.perf_counter()
+    if in_workers:
+        timings["waiting for the figure workers"] = time.perf_counter() - t_wait
+
+    t0 = time.perf_counter()   # the tables after the figures: a figure's error leaves no new CSV
     df, dropped = long_table(sections)
     if fixed_rows:
         df = pd.concat([df, pd.DataFrame([{k: v for k, v in r.items() if k not in ("best", "beaten_by", "n_runs")}
