@@ -318,6 +318,16 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _kill_9_leaves_none_alive(parent: subprocess.Popen, pids: set[int], wait: float = 10.0) -> bool:
+    """SIGKILL ``parent``; True once none of ``pids`` is alive (within ``wait`` s), False otherwise."""
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.time() + wait
+    while time.time() < deadline and any(_alive(p) for p in pids):
+        time.sleep(0.25)
+    return not [p for p in pids if _alive(p)]
+
+
 @pytest.mark.parametrize("launcher", [["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], []],
                          ids=["joblib", "as typed"])
 def test_6_kill_9_of_a_sweep_leaves_no_worker(tmp_path, launcher):
@@ -333,12 +343,7 @@ def test_6_kill_9_of_a_sweep_leaves_no_worker(tmp_path, launcher):
     time.sleep(1.0)
     seen |= _descendants(parent.pid)
     assert seen, "no worker started"
-    parent.send_signal(signal.SIGKILL)
-    parent.wait()
-    deadline = time.time() + 10
-    while time.time() < deadline and any(_alive(p) for p in seen):
-        time.sleep(0.25)
-    assert not [p for p in seen if _alive(p)]
+    assert _kill_9_leaves_none_alive(parent, seen)
 
 
 def test_6_kill_9_while_a_report_draws_leaves_no_figure_worker(tmp_path):
@@ -353,12 +358,7 @@ def test_6_kill_9_while_a_report_draws_leaves_no_figure_worker(tmp_path):
     used = parent.stdout.readline().strip()
     workers = _descendants(parent.pid)
     assert used == "1" and len(workers) >= 2, (used, workers)   # two workers (and the pool's own helpers)
-    parent.send_signal(signal.SIGKILL)
-    parent.wait()
-    deadline = time.time() + 10
-    while time.time() < deadline and any(_alive(p) for p in workers):
-        time.sleep(0.25)
-    assert not [p for p in workers if _alive(p)]
+    assert _kill_9_leaves_none_alive(parent, workers)
 
 
 def test_6_a_killed_merge_leftover_is_removed_by_the_next_merge(finished_sweep, tmp_path):
