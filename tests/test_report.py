@@ -358,8 +358,10 @@ def _report_text(path):
 
 def test_figure_workers_write_the_same_bytes_as_drawing_here(tmp_path):
     """Figures pickled to forked workers before their first draw come out as the same PNG bytes, the best
-    run's constrained-layout figure included, and the report says it waited for the workers. The forked
-    report is built in a fresh interpreter: workers are forked only from a process with one thread."""
+    run's constrained-layout figure included, and the report says it waited for the workers. Both
+    reports are built in fresh interpreters: workers are forked only from a process with one thread,
+    and the comparison is then about the workers alone, not about what earlier tests left in this one."""
+    import difflib
     import subprocess
     import sys
 
@@ -369,16 +371,21 @@ def test_figure_workers_write_the_same_bytes_as_drawing_here(tmp_path):
                   [3.0, 5.0, 13.0, 0.010, 4.2, 4e-5], [5.0, 3.0, 16.0, 0.007, 4.8, 1e-5]])
     write_run(tmp_path / "six" / "r", archive_F=F, archive_X=X, population_F=F, population_X=X, pop_size=4, n_gen=2)
     code = ("import sys; from pathlib import Path; from puma_bench.report import build_report; "
-            "build_report([Path(sys.argv[1])], Path(sys.argv[2]), simulate=sys.argv[3] == '1', figure_workers=2)")
+            "build_report([Path(sys.argv[1])], Path(sys.argv[2]), simulate=sys.argv[3] == '1', "
+            "figure_workers=int(sys.argv[4]))")
     for root, sim in ((tmp_path / "sweep", False), (tmp_path / "six", True)):
-        here = build_report([root], tmp_path / f"{root.name}_here.md", simulate=sim, figure_workers=0)
-        forked = tmp_path / f"{root.name}_forked.md"
-        proc = subprocess.run([sys.executable, "-c", code, str(root), str(forked), "1" if sim else "0"],
-                              capture_output=True, text=True, timeout=300)
-        assert proc.returncode == 0, proc.stderr[-3000:]
+        made = {}
+        for label, workers in (("here", 0), ("forked", 2)):
+            made[label] = tmp_path / f"{root.name}_{label}.md"
+            proc = subprocess.run([sys.executable, "-c", code, str(root), str(made[label]), "1" if sim else "0",
+                                   str(workers)], capture_output=True, text=True, timeout=300)
+            assert proc.returncode == 0, proc.stderr[-3000:]
+        here, forked = made["here"], made["forked"]
         assert "waiting for the figure workers" in forked.read_text().split("- Report time")[1].splitlines()[0]
         assert "waiting for the figure workers" not in here.read_text()
-        assert _report_text(here) == _report_text(forked)
+        diff = list(difflib.unified_diff(_report_text(here).splitlines(), _report_text(forked).splitlines(),
+                                         lineterm=""))
+        assert not diff, "\n".join(diff[:40])
         a = sorted((tmp_path / f"{root.name}_here_files").glob("*.png"))
         b = sorted((tmp_path / f"{root.name}_forked_files").glob("*.png"))
         assert [p.name for p in a] == [p.name for p in b] and len(a) >= (7 if sim else 5)
