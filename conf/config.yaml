@@ -89,3 +89,7 @@ hydra:
   callbacks:
     sweep_outputs:
       _target_: puma_bench.callbacks.SweepOutputs
+      # the question the sweep's report answers (settings.REPORT; python -m puma_bench.report reads it
+      # back from the sweep's multirun.yaml, and --compare / --baseline override it):
+      compare: [operators]            # groups that differ only in these factors are compared pairwise
+      baseline: {operators: sbx_pm}   # second in every pair: the paper's question, each family against SBX + PM

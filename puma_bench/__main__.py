@@ -228,7 +228,7 @@ def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
             say("compiling the simulation kernel (first run only) ...")
             say(f"compiled in {kernel.warmup(parallel=parallel):.1f} s")
     trackers = []
-    if plain["tracking"].get("enabled", False):
+    if plain["tracking"]["enabled"]:
         from hydra.types import RunMode
 
         from .tracking.rerun_tracker import RerunTracker, is_light

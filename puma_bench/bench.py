@@ -26,7 +26,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from .paths import load_group
 from .scenario import Scenario, load_scenario
@@ -115,15 +114,19 @@ def section_compile(args) -> None:
 
 
 def _default_cfg(**overrides) -> dict:
-    """The app's default run config (conf/config.yaml + experiment=realvalued), composed by Hydra."""
+    """The app's default run config (conf/config.yaml + experiment=realvalued), composed by Hydra, with
+    ``num_threads: auto`` resolved as for a single run (every core), as the app does at job start."""
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
     from .paths import conf_dir
+    from .threads import resolve_num_threads
 
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         cfg = compose("config", overrides=["experiment=realvalued", *[f"{k}={v}" for k, v in overrides.items()]])
-    return OmegaConf.to_container(cfg, resolve=True)
+    cfg = OmegaConf.to_container(cfg, resolve=True)
+    cfg["num_threads"] = resolve_num_threads(cfg["num_threads"])
+    return cfg
 
 
 def section_optimizer(args) -> None:

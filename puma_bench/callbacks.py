@@ -9,9 +9,10 @@ from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from .console import say, shown, slow_step
+from .settings import REPORT, check
 
 #: the sweep the launching process is running, until its table is printed: (sweep folder, start time)
 _pending: tuple[Path, float] | None = None
@@ -19,14 +20,26 @@ _pending: tuple[Path, float] | None = None
 STAMP = ".sweep_outputs.json"
 
 
+def report_question(compare, baseline) -> dict:
+    """The sweep report's question (``hydra.callbacks.sweep_outputs``' parameters, conf/config.yaml)
+    checked: ``{"compare": [...], "baseline": {...}}`` (settings.REPORT)."""
+    plain = {k: OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
+             for k, v in (("compare", compare), ("baseline", baseline))}
+    return check(plain, REPORT, "hydra.callbacks.sweep_outputs")
+
+
 class SweepOutputs(Callback):
     """``on_multirun_end`` (parent process, after every job succeeded): ``sweep.rrd`` and ``report.md``
     in the sweep folder, then the jobs' table. Hydra skips it when a job fails; the app then prints the
     table alone (:func:`print_pending_table`); run ``python -m puma_bench.report <sweep>`` and
     ``python -m puma_bench.tracking.merge <sweep>`` by hand after fixing the job, or resume.
+    ``compare`` and ``baseline``: the question the report answers (:func:`report_question`).
 
     Both are skipped when the sweep's run files are those they were made from (a resumed finished sweep):
     :func:`puma_bench.runs.index_digest` of the run folders, kept in ``<sweep>/.sweep_outputs.json``."""
+
+    def __init__(self, *, compare, baseline) -> None:
+        self.question = report_question(compare, baseline)
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         global _pending
@@ -72,7 +85,7 @@ class SweepOutputs(Callback):
         stamp = stamp if isinstance(stamp, dict) else {}
         lines = []
         merged, report = sweep / "sweep.rrd", sweep / "report.md"
-        merge_now = bool(config.tracking.get("enabled", False))
+        merge_now = bool(config.tracking.enabled)
         if merge_now and stamp.get("sweep.rrd") == digest and merged.is_file():
             lines.append(f"merged recording: {shown(merged)} (up to date)")
             merge_now = False
@@ -87,7 +100,8 @@ class SweepOutputs(Callback):
 
                 try:
                     with slow_step("writing the report", after=False) as step:
-                        report = build_report([sweep], report)
+                        report = build_report([sweep], report, compare=tuple(self.question["compare"]),
+                                              baseline=self.question["baseline"])
                     lines.append(f"report: {shown(report)} ({step.seconds:.1f} s)")
                     stamp["report.md"] = digest
                     results.write_json(stamp, sweep / STAMP)

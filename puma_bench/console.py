@@ -72,6 +72,7 @@ def slow_step(before: str, out: Callable[[str], None] = say, after: bool = True)
         with lock:
             finished.set()
         timer.cancel()
+        timer.join()   # no thread of ours left behind: the app's launcher forks only from a one-thread process
     step.seconds = time.perf_counter() - t0
     if step.announced and after:   # not after an exception: its own message says what happened
         out(f"{step.done or before + ': done'} ({step.seconds:.1f} s)")

@@ -46,6 +46,7 @@ from hydra.plugins.launcher import Launcher
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, open_dict
 
+from .lifecycle import fork_blocker
 from .threads import JOBS_AT_ONCE, available_cores, threads_per_job   # JOBS_AT_ONCE: read in a worker
 
 log = logging.getLogger(__name__)
@@ -80,13 +81,6 @@ def _job(idx: int, overrides: list[str]) -> JobReturn | _Exit:
         return _ACTIVE.run_one(idx, overrides)
     except SystemExit as exc:
         return _Exit(exc.code)
-
-
-def _threads_started() -> bool:
-    """True if numba's threading layer runs in this process (then no fork: GNU OpenMP, for one,
-    kills a forked child that uses it)."""
-    par = sys.modules.get("numba.np.ufunc.parallel")
-    return bool(getattr(par, "_is_initialized", False))
 
 
 def _compile_once(config: DictConfig, threads_per_job: int) -> None:
@@ -150,10 +144,9 @@ class PoolLauncher(Launcher):
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         workers = jobs_at_once(self.n_jobs, len(job_overrides))
-        if not sys.platform.startswith("linux"):   # fork is unsafe on macOS (system frameworks), absent on Windows
-            workers = 1
-        if workers > 1 and _threads_started():   # e.g. an earlier one-job batch ran the threaded kernel here
-            log.info("numba's threading layer runs in this process, which must not fork: one job at a time")
+        blocker = fork_blocker() if workers > 1 else None   # e.g. an earlier one-job batch ran the threaded kernel
+        if blocker:
+            log.info(f"{blocker}, which must not fork: one job at a time")
             workers = 1
         log.info(f"Launching {len(job_overrides)} jobs locally, {workers} at a time")
         for i, overrides in enumerate(job_overrides):
@@ -161,7 +154,7 @@ class PoolLauncher(Launcher):
         if workers == 1:
             os.environ[JOBS_AT_ONCE] = "1"
             return [self.run_one(initial_job_idx + i, o) for i, o in enumerate(job_overrides)]
-        num_threads = self.config.get("num_threads", "auto")   # a job's threads (puma_bench.threads)
+        num_threads = self.config["num_threads"]   # a job's threads (puma_bench.threads)
         threads = threads_per_job(workers) if num_threads == "auto" else int(num_threads)
         sys.stdout.flush()   # a line buffered here would be printed again by every worker
         sys.stderr.flush()

@@ -11,6 +11,7 @@ thread may do while the sweep goes on.
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 
@@ -57,3 +58,22 @@ def die_with_parent(poll: float = 0.5) -> bool:
     watch_parent(os.getppid(), int(root), poll)
     _armed = True
     return True
+
+
+def fork_blocker() -> str | None:
+    """Why this process must not fork workers now, or None if it may: not Linux (fork is unsafe on
+    macOS, absent on Windows), another Python thread (whose locks a child could inherit held), or
+    numba's threading layer running (GNU OpenMP, for one, kills a forked child that uses it). The
+    app's launcher and the report's figure workers fork only when this is None."""
+    if not sys.platform.startswith("linux"):
+        return f"fork is not safe on {sys.platform}"
+    if threading.active_count() > 1:
+        return f"{threading.active_count() - 1} other thread(s) run in this process"
+    if getattr(sys.modules.get("numba.np.ufunc.parallel"), "_is_initialized", False):
+        return "numba's threading layer runs in this process"
+    return None
+
+
+def fork_is_safe() -> bool:
+    """:func:`fork_blocker` is None."""
+    return fork_blocker() is None

@@ -65,22 +65,8 @@ from pymoo.core.mutation import Mutation
 from pymoo.core.variable import get
 
 from .paths import group_options, load_group, to_plain
-
-REPAIR_RULES = ("clip", "reflect", "random")
-CROSSOVER_TYPES = ("intermediate", "line", "sbx")
-MUTATION_TYPES = ("realvalued", "polynomial")
-
-# Keys each operator type takes in its config section (besides ``type``).
-_CROSSOVER_KEYS = {
-    "intermediate": ("prob", "d"),
-    "line": ("prob", "d"),
-    "sbx": ("prob", "prob_var", "eta", "prob_bin"),
-}
-_MUTATION_KEYS = {
-    "realvalued": ("prob_var", "range", "precision"),
-    "polynomial": ("prob_var", "eta"),
-}
-_TOP_KEYS = ("name", "crossover", "mutation", "repair")
+# the operators' config schema (types, keys, ranges): settings.OPERATORS; its mode names used here
+from .settings import CROSSOVER_TYPES, MUTATION_TYPES, OPERATORS, REPAIR_RULES, check  # noqa: F401
 
 
 # ---------------------------------------------------------------------------------------------
@@ -245,39 +231,6 @@ def operator_options() -> list[str]:
     return group_options("operators")
 
 
-def _num(sec: Mapping, key: str, where: str, *, lo: float, lo_open: bool, hi: float | None = None,
-         allow_none: bool = False):
-    full = f"{where}.{key}"
-    if key not in sec:
-        raise ValueError(f"{full} is missing")
-    v = sec[key]
-    if v is None and allow_none:
-        return None
-    interval = f"{'(' if lo_open else '['}{lo:g}, {'inf)' if hi is None else f'{hi:g}]'}"
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{full} must be a number in {interval}{' or null' if allow_none else ''}, got {v!r}")
-    v = float(v)
-    ok = np.isfinite(v) and (v > lo if lo_open else v >= lo) and (hi is None or v <= hi)
-    if not ok:
-        raise ValueError(f"{full} must be in {interval}{' or null' if allow_none else ''}, got {v!r}")
-    return v
-
-
-def _section(cfg: Mapping, key: str, types: tuple[str, ...], keys: Mapping[str, tuple]) -> tuple[str, dict]:
-    where = f"operators.{key}"
-    if key not in cfg or not isinstance(cfg[key], Mapping):
-        raise ValueError(f"{where} must be a mapping with a 'type' (one of {', '.join(types)})")
-    sec = dict(cfg[key])
-    t = sec.get("type")
-    if t not in types:
-        raise ValueError(f"{where}.type must be one of {', '.join(types)}; got {t!r}")
-    allowed = ("type",) + tuple(keys[t])
-    unknown = sorted(set(sec) - set(allowed))
-    if unknown:
-        raise ValueError(f"{where}: unknown key(s) {unknown} for type {t!r}; allowed: {', '.join(allowed)}")
-    return t, sec
-
-
 def resolve_config(cfg: Any, n_var: int) -> dict:
     """Validate an operators config and return it as a plain dict with ``prob_var: null`` resolved.
 
@@ -288,44 +241,18 @@ def resolve_config(cfg: Any, n_var: int) -> dict:
     are the single source of the values); bad values raise ValueError naming the key and what
     is allowed. Mutation ``prob_var: null`` becomes 1/n_var.
     """
-    cfg = _plain(cfg)
-    if int(n_var) != n_var or n_var < 1:
+    if isinstance(n_var, bool) or int(n_var) != n_var or n_var < 1:
         raise ValueError(f"n_var must be an integer >= 1, got {n_var!r}")
-    n_var = int(n_var)
-    unknown = sorted(set(cfg) - set(_TOP_KEYS))
-    if unknown:
-        raise ValueError(f"operators: unknown key(s) {unknown}; allowed: {', '.join(_TOP_KEYS)}")
-    rule = cfg.get("repair")
-    if rule not in REPAIR_RULES:
-        raise ValueError(f"operators.repair must be one of {', '.join(REPAIR_RULES)}; got {rule!r}")
-
-    ct, cx = _section(cfg, "crossover", CROSSOVER_TYPES, _CROSSOVER_KEYS)
-    w = "operators.crossover"
-    out_cx: dict[str, Any] = {"type": ct, "prob": _num(cx, "prob", w, lo=0, lo_open=False, hi=1)}
-    if ct in ("intermediate", "line"):
-        out_cx["d"] = _num(cx, "d", w, lo=0, lo_open=False)
-    else:
-        out_cx["prob_var"] = _num(cx, "prob_var", w, lo=0, lo_open=False, hi=1)
-        out_cx["eta"] = _num(cx, "eta", w, lo=0, lo_open=True)
-        out_cx["prob_bin"] = _num(cx, "prob_bin", w, lo=0, lo_open=False, hi=1)
-
-    mt, mu = _section(cfg, "mutation", MUTATION_TYPES, _MUTATION_KEYS)
-    w = "operators.mutation"
-    pv = _num(mu, "prob_var", w, lo=0, lo_open=False, hi=1, allow_none=True)
-    out_mu: dict[str, Any] = {"type": mt, "prob_var": 1.0 / n_var if pv is None else pv}
-    if mt == "realvalued":
-        out_mu["range"] = _num(mu, "range", w, lo=0, lo_open=True)
-        out_mu["precision"] = _num(mu, "precision", w, lo=0, lo_open=True)
-    else:
-        out_mu["eta"] = _num(mu, "eta", w, lo=0, lo_open=True)
-
+    out = check(_plain(cfg), OPERATORS, "operators")
+    if out["mutation"]["prob_var"] is None:
+        out["mutation"]["prob_var"] = 1.0 / int(n_var)
+    rule, ct, mt = out["repair"], out["crossover"]["type"], out["mutation"]["type"]
     if ct == "sbx" and mt == "polynomial" and rule != "clip":
         raise ValueError(
             f"operators.repair={rule!r} has no effect with sbx + polynomial (both keep offspring in "
             "bounds, as clip would); allowed: clip"
         )
-    name = cfg.get("name", f"{ct}+{mt}")
-    return {"name": str(name), "crossover": out_cx, "mutation": out_mu, "repair": rule}
+    return out
 
 
 # ---------------------------------------------------------------------------------------------

@@ -15,6 +15,7 @@ from omegaconf import OmegaConf
 
 from .config import ConfigError
 from .folders import FolderError, FolderLock, check_target, create_unique
+from .paths import load_group
 from .results import remove_stale_tmp
 
 
@@ -91,10 +92,19 @@ def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], F
     otherwise. Returns (extra overrides to pass to Hydra, the sweep's held lock or None)."""
     cfg = _base(overrides)
     hydra_cfg = cfg.hydra
+    outputs = (hydra_cfg.get("callbacks") or {}).get("sweep_outputs")
+    if outputs is not None:   # the report's question: Hydra builds the callbacks for a single run too
+        from .callbacks import report_question
+
+        question = report_question(outputs.get("compare"), outputs.get("baseline"))
+        if str(outputs.get("_target_", "")).endswith("StudyOutputs"):
+            from .study import study_question
+
+            study_question(question)
     if multirun:
         check_launcher(hydra_cfg)
         n = count_jobs(overrides, OmegaConf.to_container(hydra_cfg.sweeper, resolve=False).get("params"))
-        limit = int(cfg.get("max_jobs", 1000))
+        limit = int(cfg["max_jobs"])   # checked (settings.RUN) before this runs
         if n > limit and not yes:
             raise ConfigError(f"the sweep has {n} jobs, more than max_jobs={limit}: add --yes to run it, "
                               f"or raise max_jobs")
@@ -103,7 +113,8 @@ def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], F
     raw = str(OmegaConf.to_container(section, resolve=False)["dir"])
     folder = Path(str(section.dir))
     extra: list[str] = []
-    recording = str((cfg.get("tracking") or {}).get("file", "run.rrd"))
+    # the recording a run folder of ours may hold: tracking=none has no file, the rerun tracker's name then
+    recording = str(cfg.tracking.get("file") or load_group("tracking", "rerun")["file"])
     if "${now:" in raw:
         # a time-stamped name: created exclusively; a call in the same second takes the next free name
         folder = create_unique(folder)

@@ -16,9 +16,8 @@ import numpy as np
 from .interfaces import BatchProblem
 from .robots import robot_data
 from .scenario import Scenario, load_scenario
+from .settings import EVALUATORS   # the evaluator names (settings.RUN)
 from .simulation import SimResult, closed_loop
-
-EVALUATORS = ("numba", "pinocchio")
 
 
 def check_gains(X, scenario: Scenario, allow_out_of_bounds: bool = False) -> np.ndarray:

@@ -14,6 +14,7 @@ import json
 import os
 import re
 import secrets
+import time
 from pathlib import Path
 from typing import Any
 
@@ -257,7 +258,47 @@ def run_status(path: Path) -> tuple[str, str]:
     return status, reason
 
 
+#: complete verifications made in this process, by the folder's file identities (see _status)
+_VERIFIED: dict[tuple, dict] = {}
+_VERIFIED_MAX = 100_000
+_SETTLED_NS = 2_000_000_000   # 2 s
+
+
+def _identity(run_dir: Path) -> tuple | None:
+    """(folder, (name, inode, size, mtime) of every file in it), or None if it cannot be listed."""
+    try:
+        with os.scandir(run_dir) as it:
+            files = sorted((e.name, st.st_ino, st.st_size, st.st_mtime_ns)
+                           for e in it if e.is_file(follow_symlinks=False) for st in [e.stat(follow_symlinks=False)])
+    except OSError:
+        return None
+    return (str(Path(run_dir).resolve()), tuple(files))
+
+
 def _status(run_dir: Path) -> tuple[str, str, dict | None]:
+    """The verification, done once per state of the folder in a process. A sweep's end verifies every
+    run three times (the merge, the report, the jobs' table): a folder in which no file was added,
+    removed, replaced (our writers rename: a new inode), resized or touched since it was verified
+    complete is still the same bytes, so the second and third get the first's answer. Anything else
+    is verified in full again. Only folders whose newest file is older than :data:`_SETTLED_NS` are
+    remembered: file times tick coarsely (a few ms), so a same-size rewrite in place right after a
+    write could keep its time; one after the settling time cannot. (A file changed in place and then
+    given back its old time on purpose, ``os.utime``, is not seen within the process that verified it.)"""
+    t0 = time.time_ns()
+    key = _identity(run_dir)
+    hit = _VERIFIED.get(key) if key is not None else None
+    if hit is not None:
+        return "complete", "", json.loads(json.dumps(hit))   # a copy: the caller may change it
+    status, reason, summary = _verify(run_dir)
+    settled = key is not None and all(f[3] < t0 - _SETTLED_NS for f in key[1])
+    if status == "complete" and settled and key == _identity(run_dir):   # unchanged while read
+        if len(_VERIFIED) >= _VERIFIED_MAX:
+            _VERIFIED.clear()
+        _VERIFIED[key] = json.loads(json.dumps(summary))
+    return status, reason, summary
+
+
+def _verify(run_dir: Path) -> tuple[str, str, dict | None]:
     unreadable = None
     try:
         summary = read_json(run_dir / SUMMARY)

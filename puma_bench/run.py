@@ -108,7 +108,7 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
     # the archive's Monte Carlo points come from their own stream, so they never perturb the back end's
     archive_rng = np.random.default_rng([spec.seed, 0x0A4C])
     observer = RunObserver(scenario, spec.n_gen, archive_rng, int(cfg["archive_mc_samples"]), list(trackers), say,
-                           int(cfg.get("print_every", 1)))
+                           int(cfg["print_every"]))
     with contextlib.ExitStack() as stack:   # every started tracker is closed, whatever happens
         for tr in trackers:
             tr.start(meta)

@@ -9,18 +9,16 @@ hypervolume reference point is left as ``None`` here and resolved by
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Mapping
 
 import numpy as np
 import pinocchio as pin
 
 from . import robots, trajectory
-from .paths import group_options, load_group
-from .stability import VELOCITY_MODES, stability_box
-
-CONTROL_MODES = ("continuous", "zoh")
-INITIAL_STATES = ("trajectory", "zero")
-GAIN_BOXES = ("fixed", "stability")
+from .paths import group_options, load_group, to_plain
+# the scenario's keys, modes and ranges: settings.SCENARIO (its mode names used here)
+from .settings import CONTROL_MODES, FRICTION_MODES, GAIN_BOXES, INITIAL_STATES, SCENARIO, VELOCITY_MODES, Num, check  # noqa: F401
+from .stability import stability_box
 
 
 @dataclass(frozen=True)
@@ -57,47 +55,9 @@ class Scenario:
         return 2 * self.n_joints
 
 
-def _require(cfg: Mapping, key: str, where: str):
-    if key not in cfg:
-        raise ValueError(f"{where}: missing key {key!r}")
-    return cfg[key]
-
-
-def _positive(value, key: str, integer: bool = False):
-    if integer:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value or value < 1:
-            raise ValueError(f"scenario.{key} must be an integer >= 1, got {value!r}")
-        return int(value)
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"scenario.{key} must be a finite number > 0, got {value!r}") from None
-    if not np.isfinite(value) or value <= 0:
-        raise ValueError(f"scenario.{key} must be a finite number > 0, got {value!r}")
-    return value
-
-
-def _as_plain(cfg: Any) -> dict:
-    try:  # an OmegaConf DictConfig from Hydra
-        from omegaconf import DictConfig, OmegaConf
-
-        if isinstance(cfg, DictConfig):
-            return OmegaConf.to_container(cfg, resolve=True)
-    except ImportError:  # pragma: no cover - omegaconf is a dependency
-        pass
-    return dict(cfg)
-
-
-def _payload(value, robot: dict, key: str) -> float:
-    if value == "rated":
-        value = robot["rated_payload"]
-    try:
-        mass = float(value)
-    except (TypeError, ValueError):
-        mass = float("nan")
-    if not np.isfinite(mass) or mass < 0:
-        raise ValueError(f"scenario.{key} must be a mass >= 0 kg or 'rated', got {value!r}")
-    return mass
+def _payload(value, robot: dict) -> float:
+    """kg: the value, or the robot file's rated payload for ``rated``."""
+    return Num(0)(robot.get("rated_payload"), "robot.rated_payload") if value == "rated" else float(value)
 
 
 def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "str | Mapping" = "puma560") -> Scenario:
@@ -114,52 +74,42 @@ def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "st
             )
         cfg = load_group("scenario", scenario)
     else:
-        cfg = _as_plain(scenario)
-    where = f"scenario {cfg.get('name', '?')!r}"
-    control = _require(cfg, "control", where)
-    if control not in CONTROL_MODES:
-        raise ValueError(f"scenario.control must be one of {CONTROL_MODES}, got {control!r}")
-    initial = _require(cfg, "initial_state", where)
-    if initial not in INITIAL_STATES:
-        raise ValueError(f"scenario.initial_state must be one of {INITIAL_STATES}, got {initial!r}")
-    plant, ctrl, gains, div = (_require(cfg, k, where) for k in ("plant", "controller", "gains", "divergence"))
+        cfg = to_plain(scenario)
+    cfg = check(cfg, SCENARIO, "scenario")
+    control, plant, ctrl, gains, div = (cfg[k] for k in ("control", "plant", "controller", "gains", "divergence"))
     data = robots.robot_data(robot)
-    plant_payload = _payload(plant["payload"], data, "plant.payload")
-    ctrl_payload = _payload(ctrl["payload"], data, "controller.payload")
-    controller_model = robots.load_robot(data, payload=ctrl_payload)
+    controller_model = robots.load_robot(data, payload=_payload(ctrl["payload"], data))
     n = controller_model.nv
-    ref = trajectory.from_robot(data, str(_require(cfg, "trajectory", where)))
-    plant_model = robots.load_robot(data, payload=plant_payload)
-    gain_lower, gain_upper = _gain_box(gains, cfg, control, n, controller_model, plant_model, ref)
-    q_max = _positive(div["q_max"], "divergence.q_max")
-    n_samples = _positive(cfg["n_samples"], "n_samples", integer=True)
-    penalty = _positive(div["penalty"], "divergence.penalty")
+    ref = trajectory.from_robot(data, cfg["trajectory"])
+    plant_model = robots.load_robot(data, payload=_payload(plant["payload"], data))
+    _check_sampling(cfg)
+    gain_lower, gain_upper = _gain_box(gains, cfg, n, controller_model, plant_model, ref)
+    q_max, n_samples, penalty = div["q_max"], cfg["n_samples"], div["penalty"]
     worst = n_samples * (q_max + float(np.max(np.abs(np.r_[ref.q_initial, ref.q_final]))))
     if penalty < worst:
         raise ValueError(
             f"scenario.divergence.penalty must be >= n_samples * (q_max + max|q_des|) = {worst:.1f} rad "
             f"so that a diverged individual is dominated by every other, got {penalty}"
         )
-    hv_cfg = _require(cfg, "hv_reference", where)
-    hv_ref = None if hv_cfg == "auto" else np.asarray(hv_cfg, dtype=float)
-    if hv_ref is not None and (hv_ref.shape != (n,) or np.any(~np.isfinite(hv_ref)) or np.any(hv_ref <= 0)):
-        raise ValueError(f"scenario.hv_reference must be 'auto' or {n} finite positive numbers, got {hv_cfg!r}")
-    delay, velocity, resolution = _sampling(cfg, control)
+    hv_ref = None if cfg["hv_reference"] == "auto" else np.asarray(cfg["hv_reference"], dtype=float)
+    if hv_ref is not None and hv_ref.shape != (n,):
+        raise ValueError(f"scenario.hv_reference must be 'auto' or {n} finite positive numbers, got "
+                         f"{cfg['hv_reference']!r}")
     return Scenario(
-        name=str(cfg.get("name", "custom")),
+        name=cfg["name"],
         robot=str(data["name"]),
         control=control,
-        initial_state=initial,
-        dt=_positive(cfg["dt"], "dt"),
+        initial_state=cfg["initial_state"],
+        dt=cfg["dt"],
         n_samples=n_samples,
-        substeps=_positive(cfg["substeps"], "substeps", integer=True),
-        delay_periods=delay,
-        velocity=velocity,
-        encoder_resolution=resolution,
+        substeps=cfg["substeps"],
+        delay_periods=cfg["delay_periods"],
+        velocity=cfg["velocity"],
+        encoder_resolution=cfg["encoder_resolution"],
         controller_model=controller_model,
         plant_model=plant_model,
         friction=_friction(plant["friction"], data),
-        coulomb_smoothing=_positive(plant["coulomb_smoothing"], "plant.coulomb_smoothing"),
+        coulomb_smoothing=plant["coulomb_smoothing"],
         torque_limit=robots.torque_limits(data) if plant["torque_saturation"] else None,
         torque_rate_limit=_rate_limit(plant, control, data),
         reference=ref,
@@ -180,14 +130,9 @@ def _rate_limit(plant: Mapping, control: str, data: dict) -> "np.ndarray | None"
     return robots.torque_rate_limits(data)
 
 
-FRICTION_MODES = (True, False, "viscous")
-
-
 def _friction(mode, data: dict) -> "robots.JointFriction | None":
     """The plant's friction: the robot file's (``true``), none (``false``), or its viscous part only
     (``viscous``: Coulomb friction left out, see conf/scenario/realistic.yaml)."""
-    if mode not in FRICTION_MODES or isinstance(mode, (int, float)) and not isinstance(mode, bool):
-        raise ValueError(f"scenario.plant.friction must be one of true, false, viscous, got {mode!r}")
     if mode is False:
         return None
     fr = robots.joint_friction(data)
@@ -196,28 +141,15 @@ def _friction(mode, data: dict) -> "robots.JointFriction | None":
     return fr
 
 
-def _sampling(cfg: Mapping, control: str) -> tuple[int, str, float]:
-    """delay_periods, velocity, encoder_resolution of a scenario config (defaults: none of them)."""
-    delay = cfg.get("delay_periods", 0)
-    if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
-        raise ValueError(f"scenario.delay_periods must be an integer >= 0, got {delay!r}")
-    velocity = cfg.get("velocity", "measured")
-    if velocity not in VELOCITY_MODES:
-        raise ValueError(f"scenario.velocity must be one of {VELOCITY_MODES}, got {velocity!r}")
-    try:
-        resolution = float(cfg.get("encoder_resolution", 0.0))
-    except (TypeError, ValueError):
-        resolution = float("nan")
-    if not np.isfinite(resolution) or resolution < 0:
-        raise ValueError(f"scenario.encoder_resolution must be a number of rad >= 0 (0 = none), "
-                         f"got {cfg.get('encoder_resolution')!r}")
-    if control != "zoh" and (delay or velocity != "measured" or resolution):
+def _check_sampling(cfg: Mapping) -> None:
+    """delay_periods, velocity: difference and encoder_resolution describe a digital controller."""
+    if cfg["control"] != "zoh" and (cfg["delay_periods"] or cfg["velocity"] != "measured"
+                                    or cfg["encoder_resolution"]):
         raise ValueError("scenario.delay_periods, velocity: difference and encoder_resolution describe a "
                          "digital controller: they need control: zoh")
-    return int(delay), str(velocity), resolution
 
 
-def _gain_box(gains: Mapping, cfg: Mapping, control: str, n: int, ctrl: pin.Model, plant: pin.Model,
+def _gain_box(gains: Mapping, cfg: Mapping, n: int, ctrl: pin.Model, plant: pin.Model,
               ref: trajectory.Quintic) -> tuple[np.ndarray, np.ndarray]:
     """(2n,) lower and upper bounds of [kp_1..kp_n, kd_1..kd_n].
 
@@ -231,27 +163,16 @@ def _gain_box(gains: Mapping, cfg: Mapping, control: str, n: int, ctrl: pin.Mode
     linear analysis leaves out, the friction's dissipation (see conf/scenario/realistic.yaml).
     One rule for every robot.
     """
-    box = gains.get("box", "fixed")
-    if box not in GAIN_BOXES:
-        raise ValueError(f"scenario.gains.box must be one of {GAIN_BOXES}, got {box!r}")
-    if box == "stability":
-        if control != "zoh":
+    if gains["box"] == "stability":
+        if cfg["control"] != "zoh":
             raise ValueError("scenario.gains.box: stability is the stability box of a sampled-data loop; "
                              "it needs control: zoh")
-        margin = gains.get("margin")
-        if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not np.isfinite(margin) or margin < 1:
-            raise ValueError(f"scenario.gains.margin must be a number >= 1, got {margin!r}")
-        delay, velocity, _ = _sampling(cfg, control)
-        kp_max, kd_max = stability_box(_positive(cfg["dt"], "dt"), delay, velocity)
-        scale = float(margin) / inertia_ratio(ctrl, plant, ref, _positive(cfg["dt"], "dt"))
+        kp_max, kd_max = stability_box(cfg["dt"], cfg["delay_periods"], cfg["velocity"])
+        scale = gains["margin"] / inertia_ratio(ctrl, plant, ref, cfg["dt"])
         return np.zeros(2 * n), _round_up(np.r_[kp_max * scale, kd_max * scale])
-    try:
-        lower, upper = float(gains["lower"]), float(gains["upper"])
-    except (KeyError, TypeError, ValueError):
-        lower = upper = float("nan")
-    if not (np.isfinite(lower) and np.isfinite(upper)) or lower < 0 or upper <= lower:
-        raise ValueError(f"scenario.gains needs 0 <= lower < upper (finite), got lower={gains.get('lower')!r}, "
-                         f"upper={gains.get('upper')!r}")
+    lower, upper = gains["lower"], gains["upper"]
+    if upper <= lower:
+        raise ValueError(f"scenario.gains needs 0 <= lower < upper (finite), got lower={lower!r}, upper={upper!r}")
     return np.full(2 * n, lower), np.full(2 * n, upper)
 
 

@@ -28,7 +28,7 @@ from functools import cache
 
 import numpy as np
 
-VELOCITY_MODES = ("measured", "difference")
+from .settings import VELOCITY_MODES
 
 
 def characteristic_polynomial(kp, kd, dt: float, delay_periods: int, velocity: str) -> np.ndarray:

@@ -21,6 +21,8 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from .settings import STUDY, ConfigError, check
+
 
 def _key(item: str) -> str:
     return item.split("=", 1)[0].lstrip("+~")
@@ -118,20 +120,25 @@ def fixed_baselines(robot: str, scenario: str, n_uniform: int | None = None) -> 
     return out
 
 
-def write_study_report(paths, out, cfg: Mapping[str, Any] | None = None, *, validity: bool = True,
-                       simulate: bool = True) -> Path:
+def write_study_report(paths, out, cfg: Mapping[str, Any], question: Mapping[str, Any],
+                       command: str | None = None) -> Path:
     """The study report: ``build_report`` with the validity check, the fixed baselines and the power
-    statement first. ``cfg``: the study's ``study`` block (a12, power, alpha, tests, seeds, margin)."""
+    statement first. ``cfg``: the study's ``study`` block (conf/experiment/study.yaml; its schema:
+    ``settings.STUDY``), whose ``validity`` and ``simulate`` say whether the report runs the validity
+    check and re-simulates the best run; ``question``: what the report compares
+    (:func:`puma_bench.callbacks.report_question`: ``compare`` and ``baseline``, whose ``operators``
+    level is the family every other is set against in the grid)."""
     from .report import build_report
     from .report.loading import load_runs
     from .report.power import seeds_for_power
 
-    cfg = dict(cfg or {})
+    cfg = check(cfg, STUDY, "study")
+    study_question(question)   # before any work: the grid needs its baseline family
+    validity, simulate = cfg["validity"], cfg["simulate"]
     runs, _ = load_runs(paths)
     problems = sorted({(r.robot, r.scenario) for r in runs})
     pre = []
-    a12, power, alpha, m = (float(cfg.get("a12", 0.71)), float(cfg.get("power", 0.8)), float(cfg.get("alpha", 0.05)),
-                            int(cfg.get("tests", 16)))
+    a12, power, alpha, m = cfg["a12"], cfg["power"], cfg["alpha"], cfg["tests"]
     n_need, pw = seeds_for_power(a12, power, alpha, m=m, n_min=2)
     seeds = sorted({r.seed for r in runs if r.seed is not None})
     pre.append("## Design: seeds from a power calculation\n")
@@ -168,20 +175,37 @@ def write_study_report(paths, out, cfg: Mapping[str, Any] | None = None, *, vali
             fixed[(scenario, robot)] = fixed_baselines(robot, scenario)
         except (KeyError, ValueError, FileNotFoundError) as err:
             pre.append(f"- fixed baselines of {robot} / {scenario} not computed: {err}")
-    return build_report(list(paths), out, baseline={"operators": "sbx_pm"}, simulate=simulate,
+    command = command or "python -m puma_bench.study " + " ".join(str(p) for p in paths) + f" --out {out}"
+    return build_report(list(paths), out, compare=tuple(question["compare"]), baseline=question["baseline"],
+                        simulate=simulate,
                         preamble="\n".join(pre), fixed_baselines=fixed, grid=True, problem_notes=notes,
-                        equivalence_margin=float(cfg.get("margin", 0.06)), title="The study",
-                        command="python -m puma_bench.study " + " ".join(str(p) for p in paths) + f" --out {out}")
+                        equivalence_margin=cfg["margin"], title="The study",
+                        command=command)
+
+
+def study_question(question: Mapping[str, Any]) -> None:
+    """ConfigError unless the report's question gives the ``operators`` level that every other family is
+    set against in the grid (``hydra.callbacks.sweep_outputs.baseline.operators``)."""
+    if "operators" not in question["baseline"]:
+        raise ConfigError("hydra.callbacks.sweep_outputs.baseline.operators is missing: the study sets every "
+                          "operator family against one (e.g. sbx_pm)")
 
 
 class StudyOutputs(Callback):
-    """After the study's multirun: ``report.md`` in the sweep folder, or ``study.report`` if set."""
+    """After the study's multirun: ``report.md`` in the sweep folder, or ``study.report`` if set.
+    ``compare``, ``baseline``: the report's question, as for every sweep (conf/config.yaml)."""
+
+    def __init__(self, *, compare, baseline) -> None:
+        from .callbacks import report_question
+
+        self.question = report_question(compare, baseline)
+        study_question(self.question)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         sweep = Path(config.hydra.sweep.dir)
         block = OmegaConf.to_container(config.get("study") or {}, resolve=True)
         out = Path(block.get("report") or sweep / "report.md")
-        print(f"report: {write_study_report([sweep], out, block, validity=bool(block.get('validity', True)), simulate=bool(block.get('simulate', True)))}")
+        print(f"report: {write_study_report([sweep], out, block, self.question)}")
 
 
 def register_sweeper() -> None:
@@ -205,15 +229,36 @@ def main(argv: list[str] | None = None) -> int:
                                  description="Rewrite the study report from a finished study folder; no run is started.")
     ap.add_argument("sweep", nargs="?", default="experiments/study", help="the study folder [experiments/study]")
     ap.add_argument("--out", default=None, help="the report (default: the study's study.report)")
+    ap.add_argument("--baseline", action="append", default=None, metavar="FACTOR=LEVEL",
+                    help="the level every other is set against (default: the study's own, from its multirun.yaml)")
     a = ap.parse_args(argv)
     sweep = Path(a.sweep)
     if not (sweep / "multirun.yaml").is_file():
         print(f"puma_bench.study: error: {sweep}/multirun.yaml not found: not a study folder "
               "(run `python -m puma_bench experiment=study` first)", file=sys.stderr)
         return 2
-    block = OmegaConf.to_container(OmegaConf.load(sweep / "multirun.yaml").get("study") or {}, resolve=False)
-    out = Path(a.out or block.get("report") or sweep / "report.md")
-    print(f"report: {write_study_report([sweep], out, block, validity=bool(block.get('validity', True)), simulate=bool(block.get('simulate', True)))}")
+    from .report.loading import question_of
+    from .settings import REPORT, parse_levels
+
+    notes: list[str] = []   # said once the report is written: an error stays the only line
+    try:
+        block = check(OmegaConf.to_container(OmegaConf.load(sweep / "multirun.yaml").get("study") or {},
+                                             resolve=False), STUDY, f"{sweep}/multirun.yaml: study")
+        question = question_of(sweep, say=notes.append if a.baseline is None else None)
+        if a.baseline is not None:
+            question = {**question, "baseline": REPORT["baseline"](parse_levels(a.baseline, "--baseline"),
+                                                                   "--baseline")}
+        study_question(question)
+    except ConfigError as err:
+        print(f"puma_bench.study: error: {err}", file=sys.stderr)
+        return 2
+    out = Path(a.out or block["report"] or sweep / "report.md")
+    command = "python -m puma_bench.study " + " ".join([str(sweep), "--out", str(out)]
+                                                        + [f"--baseline {b}" for b in (a.baseline or [])])
+    report = write_study_report([sweep], out, block, question, command=command)
+    for n in notes:
+        print(f"puma_bench.study: note: {n}", file=sys.stderr)
+    print(f"report: {report}")
     return 0
 
 

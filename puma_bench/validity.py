@@ -44,8 +44,10 @@ from .paths import conf_dir, group_options
 from .problem import batch_problem, evaluate
 from .robots import robot_data
 from .scenario import Scenario, load_scenario
+from .schema import variable_names
+from .settings import VALIDITY, check, unknown_key_error
 
-BUDGET_KEYS = ("pop_size", "n_gen", "n_sweep", "n_uniform", "front_max")
+BUDGET_KEYS = tuple(VALIDITY["budget"].schema)   # the check's budget: settings.VALIDITY
 
 
 # ----------------------------------------------------------------------------------------------
@@ -55,14 +57,12 @@ BUDGET_KEYS = ("pop_size", "n_gen", "n_sweep", "n_uniform", "front_max")
 def load_settings(**budget) -> dict:
     """``conf/validity.yaml`` as {"budget": {...}, "thresholds": {...}}, budget keys overridden."""
     with open(conf_dir() / "validity.yaml") as fh:
-        cfg = yaml.safe_load(fh)
+        cfg = check(yaml.safe_load(fh), VALIDITY, "validity")
+    rules = VALIDITY["budget"].schema
     for key, value in budget.items():
-        if key not in BUDGET_KEYS:
-            raise ValueError(f"unknown budget key {key!r}; allowed: {', '.join(BUDGET_KEYS)}")
-        lo = 1 if key in ("n_gen", "front_max") else 2
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-            raise ValueError(f"{key} must be an integer >= {lo}, got {value!r}")
-        cfg["budget"][key] = int(value)
+        if key not in rules:
+            raise unknown_key_error(key, rules, how=" (a budget key)")
+        cfg["budget"][key] = rules[key](value, key)
     return cfg
 
 
@@ -233,12 +233,8 @@ def _nsga2(sc: Scenario, pop_size: int, n_gen: int, seed: int, X0: np.ndarray):
     return X, F, D.astype(bool)
 
 
-def _gain_names(n: int) -> list[str]:
-    return [f"kp{j + 1}" for j in range(n)] + [f"kd{j + 1}" for j in range(n)]
-
-
 def _probes(sc: Scenario, scales, robot: str) -> list[tuple[str, np.ndarray]]:
-    lo, hi = sc.gain_lower, sc.gain_upper
+    hi = sc.gain_upper
     n = sc.n_joints
     kp_max, kd_max = hi[:n], hi[n:]
     out = []
@@ -277,7 +273,7 @@ def check_validity(robot: str = "puma560", scenario: "str | Scenario" = "realist
     B, T = cfg["budget"], cfg["thresholds"]
     n, lo, hi = sc.n_joints, sc.gain_lower, sc.gain_upper
     ref = hv_reference(sc)
-    names = _gain_names(n)
+    names = variable_names(n)
     objs = [f"IAE_{j + 1}" for j in range(n)]
     ev = _Counter()
     rng = np.random.default_rng(seed)
@@ -550,7 +546,7 @@ def parse_args(argv) -> dict:
         except ValueError:
             raise ValueError(f"{key} must be an integer, got {value!r}") from None
     _check_names(kw.get("robot", "puma560"), kw.get("scenario", "realistic"))
-    if kw.get("seed", 0) < 0:
+    if "seed" in kw and kw["seed"] < 0:
         raise ValueError(f"seed must be an integer >= 0, got {kw['seed']}")
     load_settings(**{k: v for k, v in kw.items() if k in BUDGET_KEYS})
     load_scenario(kw.get("scenario", "realistic"), robot=kw.get("robot", "puma560"))   # e.g. a trajectory the robot lacks

@@ -14,7 +14,7 @@ PKG = Path(__file__).resolve().parents[1] / "puma_bench"
 # Lowest first; a module may import modules of its own layer or of a lower one. A name ending in
 # "." is a sub-package (every module below it). Same list as README, *Layout*.
 LAYERS = [
-    ("base", ["paths", "provenance", "schema", "pareto", "cores", "lifecycle"]),
+    ("base", ["paths", "provenance", "schema", "settings", "pareto", "cores", "lifecycle"]),
     ("model", ["robots", "trajectory", "stability", "scenario"]),
     ("dynamics", ["simulation", "kernel"]),
     ("problem", ["interfaces", "problem"]),

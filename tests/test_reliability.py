@@ -257,6 +257,14 @@ BAD = {
     "a million seeds without --yes": (["seed=0..1000000"], "1000001 jobs"),
     "n_jobs=0": (["seed=0..1", "hydra/launcher=joblib", "hydra.launcher.n_jobs=0"], "hydra.launcher.n_jobs"),
     "app launcher n_jobs=0": (["seed=0..1", "hydra.launcher.n_jobs=0"], "hydra.launcher.n_jobs must be 'auto'"),
+    "report compares nothing": (["seed=0..1", "hydra.callbacks.sweep_outputs.compare=[]"],
+                                "hydra.callbacks.sweep_outputs.compare must be a non-empty list of distinct names"),
+    "report factor typo, one run": (["hydra.callbacks.sweep_outputs.compare=[operatrs]"],
+                                    "compare must be a non-empty list of distinct names out of backend, algorithm, "
+                                    "operators, pop_size, n_gen, got ['operatrs']"),
+    "enabled tracker that records nothing": (["tracking=none", "tracking.enabled=true"],
+                                             "tracking.enabled: true needs a tracker that records (tracking=rerun)"),
+    "scenario key typo": (["+scenario.plant.paylod=1"], "unknown key 'scenario.plant.paylod': nothing reads it; did you mean payload?"),
 }
 
 
@@ -267,6 +275,14 @@ def test_5_bad_value_one_line_exit_2_nothing_written(case, tmp_path):
                timeout=120)
     line = one_error_line(proc)
     assert expect in line, line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_5_a_study_without_a_baseline_family_is_refused_before_any_job(tmp_path):
+    # (a mapping override merges into conf/config.yaml's: the family is deleted instead)
+    proc = app(["experiment=study_smoke", "output_root=out", "~hydra.callbacks.sweep_outputs.baseline.operators"],
+               tmp_path, timeout=120)
+    assert "hydra.callbacks.sweep_outputs.baseline.operators is missing" in one_error_line(proc)
     assert list(tmp_path.iterdir()) == []
 
 

@@ -425,3 +425,33 @@ def test_monte_carlo_is_used_above_the_exact_limit(tmp_path):
         assert abs(a.hv_archive - b.hv_archive) < 4 * a.hv_archive_se
     text = build_report([tmp_path], tmp_path / "mc.md", simulate=False, mc_samples=2 ** 15).read_text()
     assert "**HV method: Monte Carlo**" in text and "32768 points" in text
+
+
+def test_a_sweeps_question_is_read_back_from_its_multirun_yaml(tmp_path):
+    from puma_bench.report.loading import sweep_question
+    from puma_bench.settings import ConfigError
+
+    assert sweep_question(tmp_path) is None                       # no multirun.yaml: a run folder
+    mr = tmp_path / "multirun.yaml"
+    mr.write_text("hydra:\n  callbacks:\n    sweep_outputs:\n      _target_: puma_bench.callbacks.SweepOutputs\n")
+    assert sweep_question(tmp_path) is None                       # a sweep made before the question was configured
+    mr.write_text("hydra:\n  callbacks:\n    sweep_outputs:\n      compare: [operators, pop_size]\n"
+                  "      baseline: {operators: realvalued}\n")
+    assert sweep_question(tmp_path) == {"compare": ["operators", "pop_size"], "baseline": {"operators": "realvalued"}}
+    mr.write_text("hydra:\n  callbacks:\n    sweep_outputs:\n      compare: operators\n      baseline: {}\n")
+    with pytest.raises(ConfigError) as err:
+        sweep_question(tmp_path)
+    assert str(err.value) == (f"{mr}: hydra.callbacks.sweep_outputs.compare must be a non-empty list of distinct "
+                              "names out of backend, algorithm, operators, pop_size, n_gen, got 'operators'")
+    mr.write_text("hydra: [unclosed\n")
+    with pytest.raises(ConfigError, match=r"multirun.yaml: cannot read hydra.callbacks.sweep_outputs"):
+        sweep_question(tmp_path)
+
+
+def test_without_a_baseline_the_levels_are_compared_in_sorted_order(tmp_path):
+    _grid_sweep(tmp_path / "sweep", n_good=5, n_bad=5, n_few=0)
+    text = build_report([tmp_path / "sweep"], tmp_path / "r.md", simulate=False).read_text()
+    assert "## Headline: how do the operators levels compare?" in text and "realvalued vs sbx_pm" in text
+    text = build_report([tmp_path / "sweep"], tmp_path / "r.md", simulate=False,
+                        baseline={"operators": "realvalued"}).read_text()
+    assert "## Headline: does each operators level beat `realvalued`?" in text and "sbx_pm vs realvalued" in text

@@ -14,17 +14,26 @@ pytestmark = pytest.mark.skipif(importlib.util.find_spec("puma_bench.__main__") 
 def test_smoke_sweep_report(tmp_path):
     sweep = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "puma_bench", f"output_root={tmp_path / 'out'}", "experiment=smoke", "tracking=none",
-           "operators=realvalued,sbx_pm", "seed=0..4", f"hydra.sweep.dir={sweep}"]
+           "operators=realvalued,sbx_pm", "seed=0..4", f"hydra.sweep.dir={sweep}",
+           "hydra.callbacks.sweep_outputs.baseline.operators=realvalued"]   # the report's question, from the command line
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     runs = sorted(p.parent for p in sweep.rglob("summary.json"))
     assert len(runs) == 10
-    # the sweep's callback may already have written report.md; write our own elsewhere from the CLI
+    # the sweep's own report asks the sweep's question; so does the CLI's, read back from multirun.yaml
+    assert "## Headline: does each operators level beat `realvalued`?" in (sweep / "report.md").read_text()
     out = tmp_path / "reports" / "smoke.md"
     proc = subprocess.run([sys.executable, "-m", "puma_bench.report", str(sweep), "--out", str(out)],
                           capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     text = out.read_text()
+    assert "## Headline: does each operators level beat `realvalued`?" in text and "sbx_pm vs realvalued" in text
+    # --baseline overrides it
+    proc = subprocess.run([sys.executable, "-m", "puma_bench.report", str(sweep), "--out", str(out),
+                           "--baseline", "operators=sbx_pm"], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    text = out.read_text()
+    assert "## Headline: does each operators level beat `sbx_pm`?" in text
     assert "**10 complete** and used, **0 left out**" in text
     assert "## Scenario `realistic`, robot `puma560`" in text
     assert "realvalued vs sbx_pm" in text and "not tested:" not in text.split("### Pairwise comparisons")[1].split("###")[0]

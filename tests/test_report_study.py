@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from omegaconf import OmegaConf
 
 from puma_bench.report import analysis as an
 from puma_bench.report import build_report
@@ -54,7 +55,7 @@ def _grid_runs(root: Path):
 def test_grid_table_known_answers(tmp_path):
     runs = _grid_runs(tmp_path)
     secs = an.analyse(runs, an.Options(simulate=False))
-    df = gr.grid_table(secs)
+    df = gr.grid_table(secs, "sbx_pm")
     assert set(df["family"]) == {"realvalued"} and set(df["algorithm"]) == {"nsga2"}
     a = df[(df.n_gen == 4) & (df.indicator == "hv_archive")].iloc[0]
     hv = secs[0].results
@@ -75,7 +76,7 @@ def test_grid_table_known_answers(tmp_path):
 
 def test_winner_sentences_and_heatmap(tmp_path):
     secs = an.analyse(_grid_runs(tmp_path / "runs"), an.Options(simulate=False))
-    df = gr.grid_table(secs)
+    df = gr.grid_table(secs, "sbx_pm")
     (s,) = gr.winner_sentences(df)
     assert "on the archive HV `realvalued` beats `sbx_pm` in 1 of 2 cells (4×4), loses in 0" in s
     assert "1 are undecided (neither a significant difference nor equivalence)" in s
@@ -90,7 +91,7 @@ def test_winner_sentences_and_heatmap(tmp_path):
 
 def test_headline_cites_the_grid_rows_and_both_indicators(tmp_path):
     secs = an.analyse(_grid_runs(tmp_path / "runs"), an.Options(simulate=False))
-    df = gr.grid_table(secs).reset_index(drop=True)
+    df = gr.grid_table(secs, "sbx_pm").reset_index(drop=True)
     lines = gr.headline(df)
     text = "\n".join(lines)
     assert "archive HV: `realvalued` wins 1 of 2 cells, `sbx_pm` 0" in text
@@ -156,7 +157,10 @@ def test_refuses_a_key_differing_across_groups_but_accepts_factors(tmp_path):
 def test_fixed_baselines_are_rows_of_the_long_table(tmp_path):
     _grid_runs(tmp_path / "runs")
     point = np.array([0.05, 0.05])     # normalised the same (ideal 0, nadir 1): HV = (1.1 - 0.05)^2
-    out = build_report([tmp_path / "runs"], tmp_path / "r.md", simulate=False, grid=True,
+    with pytest.raises(ValueError, match="the grid view compares each operator family with a baseline"):
+        build_report([tmp_path / "runs"], tmp_path / "r.md", simulate=False, grid=True)
+    assert not (tmp_path / "r.md").exists() and not (tmp_path / "r_files").exists()   # refused before writing
+    out = build_report([tmp_path / "runs"], tmp_path / "r.md", simulate=False, grid=True, baseline={"operators": "sbx_pm"},
                        fixed_baselines={("synthetic", "puma560"): {"uniform": point}}, preamble="## First\n\nvalidity here")
     df = pd.read_csv(out.with_suffix(".csv"))
     row = df[df.algorithm == "uniform"]
@@ -197,3 +201,27 @@ def test_study_smoke_multirun_and_resume(tmp_path):
     assert res3.returncode == 0, res3.stderr[-2000:]
     assert pd.read_csv(tmp_path / "again_grid.csv").equals(g)
     assert "## Headline" in (tmp_path / "again.md").read_text() and "row " in (tmp_path / "again.md").read_text()
+    # a study folder whose multirun.yaml does not hold the report's question (one made before it was
+    # recorded): conf/config.yaml's is used, and said; a bad or incomplete --baseline: one line
+    mr = sweep / "multirun.yaml"
+    cfg = OmegaConf.load(mr)
+    assert OmegaConf.to_container(cfg.hydra.callbacks.sweep_outputs) == {
+        "_target_": "puma_bench.study.StudyOutputs", "compare": ["operators"], "baseline": {"operators": "sbx_pm"}}
+    del cfg.hydra.callbacks.sweep_outputs.compare
+    del cfg.hydra.callbacks.sweep_outputs.baseline
+    OmegaConf.save(cfg, mr)
+    again = [sys.executable, "-m", "puma_bench.study", str(sweep), "--out", str(tmp_path / "old.md")]
+    for extra, line in [
+        (["--baseline", "algorithm=nsga2"], "puma_bench.study: error: hydra.callbacks.sweep_outputs.baseline.operators "
+                                            "is missing: the study sets every operator family against one (e.g. sbx_pm)"),
+        (["--baseline", "pop_size=8"], "puma_bench.study: error: --baseline must be a mapping {factor: level}, factors "
+                                       "out of backend, algorithm, operators, got {'pop_size': '8'}")]:
+        res4 = subprocess.run(again + extra, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+        assert res4.returncode == 2 and res4.stderr.strip().splitlines() == [line], res4.stderr[-2000:]
+        assert not (tmp_path / "old.md").exists()
+    res5 = subprocess.run(again, capture_output=True, text=True, cwd=tmp_path, timeout=1200)
+    assert res5.returncode == 0, res5.stderr[-2000:]
+    assert res5.stderr.strip().splitlines() == [
+        f"puma_bench.study: note: {sweep} records no report question (not a sweep, or one made before it was "
+        "recorded): conf/config.yaml's is used, compare operators, baseline operators=sbx_pm"]
+    assert pd.read_csv(tmp_path / "old_grid.csv").equals(g)

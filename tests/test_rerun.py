@@ -321,7 +321,7 @@ def test_merge_sweep(tmp_path, scenario, best):
 
 
 def test_settings_validation():
-    with pytest.raises(ValueError, match="unknown setting"):
+    with pytest.raises(ValueError, match=r"unknown key 'tracking.populaton_every' .*did you mean population_every\?"):
         rt.RerunTracker({"populaton_every": 2})
     with pytest.raises(ValueError, match="scatter_objectives"):
         rt.RerunTracker({"scatter_objectives": [1, 1, 2]})
@@ -341,8 +341,7 @@ def test_config_files_match_defaults():
     rerun_cfg = yaml.safe_load((conf_dir() / "tracking" / "rerun.yaml").read_text())
     none_cfg = yaml.safe_load((conf_dir() / "tracking" / "none.yaml").read_text())
     assert rerun_cfg["enabled"] is True and none_cfg["enabled"] is False
-    assert {k: v for k, v in rerun_cfg.items() if k != "name"} == rt.DEFAULTS
-    rt.RerunTracker(rerun_cfg)
+    assert rt.RerunTracker(rerun_cfg).settings == rerun_cfg   # the file is complete: nothing added, nothing changed
 
 
 def test_chain_geometry_generic(scenario):

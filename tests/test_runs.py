@@ -108,3 +108,33 @@ def test_the_failed_sweep_ends_with_its_job_table(folders):
     table = [line for line in tail if line.lstrip()[:1].isdigit()]
     assert [line.split()[0] for line in table] == ["0", "1", "2"]
     assert "failed: IsADirectoryError" in table[1] and table[0].rstrip().endswith("complete")
+
+
+def test_a_verified_folder_is_verified_again_only_when_a_file_changes(tmp_path, monkeypatch):
+    """results._status remembers a complete verification by the folder's file identities (name,
+    inode, size, time), once its files are settled; any change is verified in full again."""
+    import os
+
+    import numpy as np
+
+    from puma_bench import results
+    from puma_bench.report.synthetic import write_run
+
+    run = write_run(tmp_path / "r", archive_F=np.array([[1.0, 2.0], [2.0, 1.0]]))
+    calls = []
+    verify = results._verify
+    monkeypatch.setattr(results, "_verify", lambda d: calls.append(d) or verify(d))
+    assert results.run_status(run) == ("complete", "")
+    assert results.run_status(run) == ("complete", "") and len(calls) == 2   # just written: not settled, not kept
+    old = os.stat(run / "summary.json").st_mtime_ns - 10 * results._SETTLED_NS
+    for f in run.iterdir():
+        if f.is_file():
+            os.utime(f, ns=(old, old))
+    calls.clear()
+    s1 = results.read_summary(run)
+    s1["status"] = "changed by the caller"
+    assert results.read_summary(run)["status"] == "complete" and len(calls) == 1   # the second from memory, a copy
+    data = (run / "archive.parquet").read_bytes()
+    (run / "archive.parquet").write_bytes(data[:100] + bytes([data[100] ^ 0xFF]) + data[101:])   # same size, in place
+    status, reason = results.run_status(run)
+    assert status == "corrupt" and "archive.parquet" in reason and len(calls) == 2

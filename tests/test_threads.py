@@ -105,18 +105,18 @@ def test_the_app_launcher_sees_when_numbas_threading_layer_runs():
     code = (
         "import numpy as np\n"
         "from puma_bench import kernel\n"
-        "from puma_bench.launcher import _threads_started\n"
+        "from puma_bench.lifecycle import fork_is_safe\n"
         "from puma_bench.scenario import load_scenario\n"
         "sc = load_scenario('realistic')\n"
         "X = np.random.default_rng(0).uniform(sc.gain_lower, sc.gain_upper, (16, sc.n_var))\n"
         "kernel.closed_loop(sc, X, num_threads=1)\n"
-        "before = _threads_started()\n"
+        "before = fork_is_safe()\n"
         "kernel.closed_loop(sc, X, num_threads=2)\n"
-        "print(before, _threads_started())\n"
+        "print(before, fork_is_safe())\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert proc.stdout.split() == ["False", "True"]
+    assert proc.stdout.split() == ["True", "False"]
 
 
 def test_in_threads_keeps_the_order_and_raises_the_first_error():

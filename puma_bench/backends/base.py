@@ -27,6 +27,16 @@ class Backend(Protocol):
     def run(self, problem: BatchProblem, spec: RunSpec, observer: Observer | None = None) -> RunResult: ...
 
 
+def check_algorithm(backend: str, spec: RunSpec, algorithms, hint: str = "") -> str:
+    """The spec's algorithm name, or ValueError naming the ones ``backend`` runs (``hint``: where the
+    others are)."""
+    name = spec.algorithm.get("name")
+    if name not in algorithms:
+        raise ValueError(f"algorithm={name!r} is not available in backend={backend}; allowed: "
+                         f"{', '.join(algorithms)}" + (f" ({hint})" if hint else ""))
+    return name
+
+
 class TimedEvaluation:
     """Wraps a BatchProblem.evaluate to count evaluations and time spent evaluating."""
 

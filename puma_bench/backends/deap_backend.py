@@ -31,7 +31,7 @@ from deap.tools import mutation as deap_mutation
 
 from ..pareto import nondominated_mask
 from ..operators import make_numpy_operators, resolve_config
-from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation
+from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation, check_algorithm
 
 ALGORITHMS = ("nsga2",)
 
@@ -63,10 +63,7 @@ class DeapBackend:
     name = "deap"
 
     def check(self, problem: BatchProblem, spec: RunSpec) -> None:
-        name = spec.algorithm.get("name")
-        if name not in ALGORITHMS:
-            raise ValueError(f"algorithm={name!r} is not available in backend=deap; allowed: {', '.join(ALGORITHMS)} "
-                             f"(use backend=pymoo for nsga3, moead, smsemoa, agemoea)")
+        check_algorithm(self.name, spec, ALGORITHMS, "use backend=pymoo for nsga3, moead, smsemoa, agemoea")
         if spec.pop_size < 4 or spec.pop_size % 4:
             raise ValueError(f"backend=deap needs pop_size a multiple of 4 and >= 4 (selTournamentDCD), "
                              f"got pop_size={spec.pop_size}; use backend=pymoo for other sizes")

@@ -56,7 +56,7 @@ import numpy as np
 
 from ..pareto import nondominated_mask
 from ..operators import realvalued_mutation, resolve_config
-from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation
+from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation, check_algorithm
 
 ALGORITHMS = ("nsga2", "nsga3", "tpe")
 CROSSOVERS = ("sbx", "intermediate")       # -> SBXCrossover, BLXAlphaCrossover
@@ -107,10 +107,7 @@ class OptunaBackend:
     def check(self, problem: BatchProblem, spec: RunSpec) -> None:
         if importlib.util.find_spec("optuna") is None:
             raise ValueError("backend=optuna needs Optuna, an optional extra: pip install -e '.[optuna]'")
-        name = spec.algorithm.get("name")
-        if name not in ALGORITHMS:
-            raise ValueError(f"algorithm={name!r} is not available in backend=optuna; allowed: "
-                             f"{', '.join(ALGORITHMS)} (use backend=pymoo for moead, smsemoa, agemoea)")
+        name = check_algorithm(self.name, spec, ALGORITHMS, "use backend=pymoo for moead, smsemoa, agemoea")
         if spec.pop_size < 2:
             raise ValueError(f"pop_size must be >= 2, got {spec.pop_size}")
         if name == "nsga3":
@@ -145,7 +142,7 @@ class OptunaBackend:
         name = spec.algorithm["name"]
         if name == "tpe":
             a = spec.algorithm
-            return optuna.samplers.TPESampler(seed=spec.seed, n_startup_trials=int(a.get("n_startup_trials", 10)),
+            return optuna.samplers.TPESampler(seed=spec.seed, n_startup_trials=int(a["n_startup_trials"]),
                                               multivariate=bool(a.get("multivariate", False)),
                                               constant_liar=bool(a.get("constant_liar", False)))
         ops = resolve_config(spec.operators, problem.n_var)

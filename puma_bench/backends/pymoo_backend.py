@@ -18,7 +18,7 @@ from pymoo.util.ref_dirs import get_reference_directions
 
 from ..pareto import nondominated_mask
 from ..operators import make_pymoo_operators
-from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation
+from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation, check_algorithm
 
 # where each algorithm's class lives, imported by build() for the one a run uses: pymoo's AGE-MOEA
 # module alone costs more to import (it compiles numba functions) than NSGA-II's whole run overhead
@@ -100,9 +100,7 @@ class PymooBackend:
     name = "pymoo"
 
     def check(self, problem: BatchProblem, spec: RunSpec) -> None:
-        name = spec.algorithm.get("name")
-        if name not in ALGORITHMS:
-            raise ValueError(f"algorithm={name!r} is not available in backend=pymoo; allowed: {', '.join(ALGORITHMS)}")
+        name = check_algorithm(self.name, spec, ALGORITHMS)
         missing = [k for k in SETTINGS[name] if k not in spec.algorithm]
         if missing:
             raise ValueError(f"algorithm={name} needs the setting(s) {', '.join(f'algorithm.{k}' for k in missing)} "

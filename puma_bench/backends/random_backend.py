@@ -15,7 +15,7 @@ import numpy as np
 
 from ..interfaces import BatchProblem, Generation, Observer, RunResult, RunSpec
 from ..pareto import nondominated_mask
-from .base import TimedEvaluation
+from .base import TimedEvaluation, check_algorithm
 
 ALGORITHMS = ("random",)
 
@@ -24,9 +24,7 @@ class RandomBackend:
     name = "random"
 
     def check(self, problem: BatchProblem, spec: RunSpec) -> None:
-        name = spec.algorithm.get("name")
-        if name not in ALGORITHMS:
-            raise ValueError(f"algorithm={name!r} is not available in backend=random; allowed: {', '.join(ALGORITHMS)}")
+        check_algorithm(self.name, spec, ALGORITHMS)
         if spec.pop_size < 1:
             raise ValueError(f"pop_size must be >= 1, got {spec.pop_size}")
 

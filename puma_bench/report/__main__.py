@@ -16,10 +16,12 @@ def main(argv=None) -> int:
                                  description="Hypervolume statistics across runs, as markdown with figures and a CSV.")
     ap.add_argument("paths", nargs="+", type=Path, help="sweep or run folders (every run below them is read)")
     ap.add_argument("--out", type=Path, default=None, help="markdown file to write (default <first path>/report.md)")
-    ap.add_argument("--compare", default="operators",
-                    help="comma-separated grouping factors to compare pairwise (default: operators)")
-    ap.add_argument("--baseline", action="append", default=[], metavar="FACTOR=LEVEL",
-                    help="level put second in every pair of that factor (default operators=sbx_pm)")
+    ap.add_argument("--compare", default=None,
+                    help="comma-separated grouping factors to compare pairwise (default: the sweep's own, "
+                         "from its multirun.yaml; else conf/config.yaml's)")
+    ap.add_argument("--baseline", action="append", default=None, metavar="FACTOR=LEVEL",
+                    help="level put second in every pair of that factor (default: the sweep's own, from its "
+                         "multirun.yaml; else conf/config.yaml's)")
     ap.add_argument("--hv-method", choices=("auto", "exact", "mc"), default="auto",
                     help="auto: exact if every set has <= --exact-max points, else Monte Carlo")
     ap.add_argument("--exact-max", type=int, default=100)
@@ -28,16 +30,28 @@ def main(argv=None) -> int:
     ap.add_argument("--min-runs", type=int, default=5, help="groups with fewer runs get no test")
     ap.add_argument("--no-simulate", action="store_true", help="skip re-simulating the best run")
     a = ap.parse_args(argv)
-    baseline = {}
-    for item in a.baseline:
-        if "=" not in item:
-            ap.error(f"--baseline wants FACTOR=LEVEL, got {item!r}")
-        k, v = item.split("=", 1)
-        baseline[k] = v
+    from ..settings import REPORT, ConfigError, parse_levels
+
+    try:   # the command line's question through the same rules as the config's (settings.REPORT)
+        baseline = REPORT["baseline"](parse_levels(a.baseline, "--baseline"), "--baseline") \
+            if a.baseline is not None else None
+        compare = tuple(REPORT["compare"]([x for x in a.compare.split(",") if x], "--compare")) \
+            if a.compare is not None else None
+    except ConfigError as err:
+        ap.error(str(err))
     for p in a.paths:
         if not p.exists():
             ap.error(f"no such folder: {p}")
-    from .loading import find_run_dirs
+    from .loading import find_run_dirs, question_of
+
+    notes: list[str] = []   # said once the report is written: an error stays the only line
+    try:   # the question the first folder's sweep asked (else conf/config.yaml's), unless the command line says otherwise
+        question = question_of(a.paths[0], say=notes.append if a.compare is None or a.baseline is None else None)
+    except ConfigError as err:
+        print(f"puma_bench.report: error: {err}", file=sys.stderr)
+        return 2
+    compare = tuple(question["compare"]) if compare is None else compare
+    baseline = question["baseline"] if baseline is None else baseline
 
     if not find_run_dirs(a.paths):
         print(f"puma_bench.report: error: no run folders (summary.json, error.json or .hydra/) under "
@@ -54,12 +68,14 @@ def main(argv=None) -> int:
     from .pooling import PoolingError
 
     try:
-        out = build_report(a.paths, a.out, compare=tuple(x for x in a.compare.split(",") if x), baseline=baseline,
+        out = build_report(a.paths, a.out, compare=compare, baseline=baseline,
                            hv_method=a.hv_method, exact_max=a.exact_max, mc_samples=a.mc_samples, mc_seed=a.mc_seed,
                            simulate=not a.no_simulate, min_runs=a.min_runs, command=command)
     except PoolingError as err:   # raised before the report writes anything
         print(f"puma_bench.report: error: {err}", file=sys.stderr)
         return 2
+    for n in notes:
+        print(f"puma_bench.report: note: {n}", file=sys.stderr)
     print(out)
     return 0
 

@@ -3,7 +3,7 @@
 :func:`analyse` turns loaded runs into :class:`Section` objects (one per scenario + robot + number of
 objectives: different scenarios are never pooled), each with its normalisation, per-run indicators,
 groups, anytime HV, ECDF targets, pairwise comparisons (Holm-corrected over the whole report) and
-Friedman tests.
+Friedman tests; :func:`long_table` turns them into the one tidy table every report and CSV reads.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
+import pandas as pd
 
 from ..cores import in_threads
 from ..metrics import best_compromise
@@ -24,14 +25,13 @@ BUDGET_FRACTIONS = (0.10, 0.25, 0.50, 1.00)
 TARGET_FRACTIONS = (0.5, 0.8, 0.9, 0.95, 0.98, 0.99)
 #: indicators compared pairwise: name -> (label, higher is better)
 COMPARED = {"hv_archive": ("archive HV", True), "igd_plus_archive": ("archive IGD+", False)}
-DEFAULT_BASELINE = {"operators": "sbx_pm"}
 
 
 @dataclass
 class Options:
     compare: tuple[str, ...] = ("operators",)
     group_by: tuple[str, ...] = GROUP_FACTORS
-    baseline: dict = field(default_factory=lambda: dict(DEFAULT_BASELINE))
+    baseline: dict = field(default_factory=dict)   # {factor: level put second in every pair}; none: sorted order
     hv_method: str = "auto"          # auto | exact | mc
     exact_max: int = 100             # auto: exact when every set has at most this many points
     mc_samples: int = 2 ** 17
@@ -340,3 +340,43 @@ def group_best_compromise(sec: Section, key) -> np.ndarray | None:
         return None
     Z = ind.nondominated_unique(Z)
     return Z[best_compromise(Z)]
+
+
+def long_table(sections) -> tuple[pd.DataFrame, int]:
+    """The analysis as one tidy table (the report's CSV): one row per run x indicator x budget; non-finite
+    values are dropped (and counted). Returns (table, dropped)."""
+    rows, dropped = [], 0
+    for sec in sections:
+        for res in sec.results:
+            r = res.run
+            base = {"problem": sec.name, "scenario": sec.scenario, "robot": sec.robot, "n_obj": sec.n_obj}
+            base.update({k: v for k, v in zip(sec.group_by, res.group)})
+            base.update({"seed": r.seed if r.seed is not None else -1, "run": str(r.path), "hv_method": sec.hv_method})
+            items = []
+            for b in sec.budgets:
+                items.append(("hv_archive", b, f"{b / sec.budget_min:.0%} of {sec.budget_min}",
+                              res.curve.at(b), res.curve.se_at(b)))
+            n = r.n_evals
+            if n not in sec.budgets:  # else the 100% row above is this run's final archive HV already
+                items.append(("hv_archive", n, "final", res.hv_archive, res.hv_archive_se))
+            items += [
+                ("hv_population", n, "final", res.hv_population, res.hv_population_se),
+                ("igd_plus_archive", n, "final", res.igd_plus_archive, 0.0),
+                ("igd_plus_population", n, "final", res.igd_plus_population, 0.0),
+                ("n_nondominated_population", n, "final", res.n_nd_population, 0.0),
+                ("n_nondominated_archive", n, "final", res.n_nd_archive, 0.0),
+            ]
+            if r.wall_time:
+                items += [("wall_time_s", n, "final", r.wall_time, 0.0), ("evals_per_s", n, "final", res.evals_per_s, 0.0)]
+            for name, b, label, v, se in items:
+                if v is None or not np.isfinite(v) or not np.isfinite(se):
+                    dropped += 1
+                    continue
+                rows.append({**base, "indicator": name, "budget": int(b), "budget_label": label,
+                             "value": float(v), "se": float(se)})
+    cols = ["problem", "scenario", "robot", "n_obj", *GROUP_FACTORS, "seed", "run", "hv_method", "indicator", "budget",
+            "budget_label", "value", "se"]
+    df = pd.DataFrame(rows)
+    if df.empty:
+        df = pd.DataFrame(columns=cols)
+    return df, dropped

@@ -20,6 +20,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy import stats
 
+from ..lifecycle import fork_is_safe
 from . import analysis as an
 
 DPI = 110
@@ -59,18 +60,6 @@ def figure_workers(cores: int | None = None) -> int:
     return 0 if n <= 1 else min(4, n)
 
 
-def can_fork() -> bool:
-    """Whether this process may fork figure workers: Linux (fork is unsafe on macOS, absent on Windows),
-    no other Python thread (whose locks a child could inherit held), and numba's threading layer not
-    running (the app's launcher keeps the same rule: GNU OpenMP does not survive a fork)."""
-    import sys
-    import threading
-
-    par = sys.modules.get("numba.np.ufunc.parallel")
-    return (sys.platform.startswith("linux") and threading.active_count() == 1
-            and not getattr(par, "_is_initialized", False))
-
-
 @contextlib.contextmanager
 def drawing(workers: int):
     """Within the block, figures passed to :func:`_save` are drawn and written by ``workers`` processes
@@ -79,13 +68,13 @@ def drawing(workers: int):
     the figures go to workers.
 
     The workers are forked, so they start at once with matplotlib already imported and never re-run a
-    user's script (spawn would); only when :func:`can_fork`, else the figures are drawn here (as
-    when the fork fails). A worker exits when this process dies (:func:`puma_bench.lifecycle.watch_parent`),
+    user's script (spawn would); only when :func:`puma_bench.lifecycle.fork_is_safe`, else the figures are
+    drawn here (as when the fork fails). A worker exits when this process dies (:func:`puma_bench.lifecycle.watch_parent`),
     so none outlives it holding an inherited file lock. Other threads started by libraries (BLAS pools,
     rerun's) are not touched by a child that only draws with matplotlib."""
     outer = _POOL.get()
     executor = outer[0] if outer is not None else None
-    if executor is None and workers > 0 and can_fork():
+    if executor is None and workers > 0 and fork_is_safe():
         import multiprocessing
         import os
         from concurrent.futures import ProcessPoolExecutor

@@ -42,7 +42,7 @@ def _cells(sec, factor_index: dict):
     return out
 
 
-def grid_table(sections, baseline: str = "sbx_pm", margin: float = eq.NEGLIGIBLE_MARGIN, alpha: float = st.ALPHA,
+def grid_table(sections, baseline: str, margin: float = eq.NEGLIGIBLE_MARGIN, alpha: float = st.ALPHA,
                min_runs: int = st.MIN_RUNS, seed: int = 0) -> pd.DataFrame:
     """One row per section x back end x algorithm x family x cell x indicator (see the module doc).
 

@@ -18,9 +18,54 @@ import numpy as np
 import pandas as pd
 
 from .. import results, schema
+from ..settings import GROUP_FACTORS  # noqa: F401  (summary.json fields that make a group of runs)
 
-#: summary.json fields that identify a group of runs (the default grouping of the report).
-GROUP_FACTORS = ("backend", "algorithm", "operators", "pop_size", "n_gen")
+def sweep_question(folder) -> dict | None:
+    """The question a sweep's own report answered, ``{"compare": [...], "baseline": {...}}``: the
+    parameters of ``hydra.callbacks.sweep_outputs`` in ``<folder>/multirun.yaml`` (settings.REPORT).
+    None for a folder without that file, or a sweep made before those parameters existed; ConfigError
+    naming the file for one that does not parse or holds bad values."""
+    from omegaconf import OmegaConf
+
+    from ..settings import REPORT, ConfigError, check
+
+    f = Path(folder) / "multirun.yaml"
+    if not f.is_file():
+        return None
+    try:
+        cb = OmegaConf.select(OmegaConf.load(f), "hydra.callbacks.sweep_outputs", default=None)
+        cb = OmegaConf.to_container(cb, resolve=False) if cb is not None else {}
+    except Exception as err:   # any parse error of a file we did not write: one line naming it
+        raise ConfigError(f"{f}: cannot read hydra.callbacks.sweep_outputs ({' '.join(str(err).split())})") from None
+    if not isinstance(cb, dict) or not set(REPORT) & set(cb):
+        return None
+    return check({k: cb.get(k) for k in REPORT}, REPORT, f"{f}: hydra.callbacks.sweep_outputs")
+
+
+def conf_question() -> dict:
+    """The question conf/config.yaml gives a sweep's report (``hydra.callbacks.sweep_outputs``): what a
+    report of folders that record none (run folders, sweeps made before it was recorded) answers."""
+    import yaml
+
+    from ..paths import conf_dir
+    from ..settings import REPORT, check
+
+    cb = yaml.safe_load((conf_dir() / "config.yaml").read_text())["hydra"]["callbacks"]["sweep_outputs"]
+    return check({k: cb.get(k) for k in REPORT}, REPORT, "conf/config.yaml: hydra.callbacks.sweep_outputs")
+
+
+def question_of(folder, say=None) -> dict:
+    """:func:`sweep_question` of ``folder``, else :func:`conf_question` (``say``: told which, once)."""
+    q = sweep_question(folder)
+    if q is None:
+        q = conf_question()
+        if say is not None:
+            say(f"{folder} records no report question (not a sweep, or one made before it was recorded): "
+                f"conf/config.yaml's is used, compare {', '.join(q['compare'])}, baseline "
+                + (", ".join(f"{k}={v}" for k, v in q["baseline"].items()) or "none"))
+    return q
+
+
 
 
 @dataclass

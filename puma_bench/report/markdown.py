@@ -77,47 +77,6 @@ def _cell_text(cell: dict) -> str:
     return ", ".join(f"{k}={v}" for k, v in cell.items())
 
 
-# -------------------------------------------------------------------------------------------- CSV
-
-def long_table(sections) -> tuple[pd.DataFrame, int]:
-    """One row per run x indicator x budget; non-finite values are dropped (and counted)."""
-    rows, dropped = [], 0
-    for sec in sections:
-        for res in sec.results:
-            r = res.run
-            base = {"problem": sec.name, "scenario": sec.scenario, "robot": sec.robot, "n_obj": sec.n_obj}
-            base.update({k: v for k, v in zip(sec.group_by, res.group)})
-            base.update({"seed": r.seed if r.seed is not None else -1, "run": str(r.path), "hv_method": sec.hv_method})
-            items = []
-            for b in sec.budgets:
-                items.append(("hv_archive", b, f"{b / sec.budget_min:.0%} of {sec.budget_min}",
-                              res.curve.at(b), res.curve.se_at(b)))
-            n = r.n_evals
-            if n not in sec.budgets:  # else the 100% row above is this run's final archive HV already
-                items.append(("hv_archive", n, "final", res.hv_archive, res.hv_archive_se))
-            items += [
-                ("hv_population", n, "final", res.hv_population, res.hv_population_se),
-                ("igd_plus_archive", n, "final", res.igd_plus_archive, 0.0),
-                ("igd_plus_population", n, "final", res.igd_plus_population, 0.0),
-                ("n_nondominated_population", n, "final", res.n_nd_population, 0.0),
-                ("n_nondominated_archive", n, "final", res.n_nd_archive, 0.0),
-            ]
-            if r.wall_time:
-                items += [("wall_time_s", n, "final", r.wall_time, 0.0), ("evals_per_s", n, "final", res.evals_per_s, 0.0)]
-            for name, b, label, v, se in items:
-                if v is None or not np.isfinite(v) or not np.isfinite(se):
-                    dropped += 1
-                    continue
-                rows.append({**base, "indicator": name, "budget": int(b), "budget_label": label,
-                             "value": float(v), "se": float(se)})
-    cols = ["problem", "scenario", "robot", "n_obj", *an.GROUP_FACTORS, "seed", "run", "hv_method", "indicator", "budget",
-            "budget_label", "value", "se"]
-    df = pd.DataFrame(rows)
-    if df.empty:
-        df = pd.DataFrame(columns=cols)
-    return df, dropped
-
-
 # ----------------------------------------------------------------------------------------- sections
 
 def _headline_question(opts) -> str:
@@ -610,7 +569,8 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
 
     ``out`` defaults to ``<first path>/report.md``. ``compare`` = grouping factors compared pairwise
     (groups differing only in that factor); ``baseline`` = {factor: level} put second in every pair
-    (default sbx_pm for operators). See :mod:`puma_bench.report` for the rules.
+    (a factor without one: its levels in sorted order). A sweep's own question is in its
+    multirun.yaml (:func:`.loading.sweep_question`). See :mod:`puma_bench.report` for the rules.
 
     Study extras: ``preamble`` (markdown put first, e.g. the validity check), ``fixed_baselines``
     ({(scenario, robot): {label: (n_obj,) objectives}}: HV on each section's normalisation, in the
@@ -634,6 +594,9 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
                       mc_seed=mc_seed, simulate=simulate, min_runs=min_runs)
     if baseline is not None:
         opts.baseline.update(baseline)
+    if grid and "operators" not in opts.baseline:   # before anything is read or written
+        raise ValueError("the grid view compares each operator family with a baseline family: give "
+                         "baseline={'operators': LEVEL}")
     if command is None:
         command = "python -m puma_bench.report " + " ".join(shlex.quote(str(p)) for p in paths) + f" --out {shlex.quote(str(out))}"
         if tuple(compare) != ("operators",):
@@ -669,7 +632,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
         if grid:
             from . import grid as gr
 
-            grid_df = gr.grid_table(sections, baseline=opts.baseline.get("operators", "sbx_pm"),  # rows numbered from 0
+            grid_df = gr.grid_table(sections, baseline=opts.baseline["operators"],  # rows numbered from 0
                                     margin=equivalence_margin, min_runs=min_runs)
             first += _grid_md(grid_df, files_dir, rel, equivalence_margin)
         body = []
@@ -687,7 +650,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
         timings["waiting for the figure workers"] = time.perf_counter() - t_wait
 
     t0 = time.perf_counter()   # the tables after the figures: a figure's error leaves no new CSV
-    df, dropped = long_table(sections)
+    df, dropped = an.long_table(sections)
     if fixed_rows:
         df = pd.concat([df, pd.DataFrame([{k: v for k, v in r.items() if k not in ("best", "beaten_by", "n_runs")}
                                           for r in fixed_rows])], ignore_index=True)

@@ -8,7 +8,6 @@ OUT --runs 40 --archive 2000`` writes a sweep and times ``build_report`` on it.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 

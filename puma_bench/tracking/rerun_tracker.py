@@ -50,14 +50,15 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..paths import load_group, to_plain
+from ..settings import TRACKING
 from .base import GenerationStats, RunMeta
 
 APPLICATION_ID = "puma_bench"
 _ID_NAMESPACE = uuid.UUID("5f0c2a55-6d1e-4c8e-9a5b-2b1e6f3d9c01")  # fixed: recording ids are reproducible
 
-#: the settings and their defaults: conf/tracking/rerun.yaml (documented there; not repeated in code)
-DEFAULTS: dict[str, Any] = {k: v for k, v in load_group("tracking", "rerun").items() if k != "name"}
-_IGNORED = {"name", "_target_"}   # keys the app's config may carry
+#: the settings and their defaults: conf/tracking/rerun.yaml (documented there; not repeated in code;
+#: their types and ranges: settings.TRACKING["rerun"])
+DEFAULTS: dict[str, Any] = load_group("tracking", "rerun")
 
 
 # --------------------------------------------------------------------------- analytics
@@ -118,31 +119,14 @@ def disable_analytics() -> bool:
 def check_settings(settings: Mapping | None, n_obj: int | None = None) -> dict[str, Any]:
     """The tracking settings completed and checked (ValueError naming the key); ``n_obj``: also check
     that the scatter's objectives exist (the app's validation passes it before anything runs)."""
-    raw = to_plain(settings)
-    unknown = set(raw) - set(DEFAULTS) - _IGNORED
-    if unknown:
-        raise ValueError(
-            f"tracking: unknown setting(s) {sorted(unknown)}; allowed: {', '.join(sorted(DEFAULTS))}"
-        )
-    out = {**DEFAULTS, **raw}
-    full = out["full_recordings"]
-    if full is not None and (isinstance(full, bool) or not isinstance(full, int) or full < 0):
-        raise ValueError(f"tracking.full_recordings must be an integer >= 0 or null (every run full), got {full!r}")
-    for key in ("population_every", "flush_every"):
-        if int(out[key]) != out[key] or out[key] < 1:
-            raise ValueError(f"tracking.{key} must be an integer >= 1, got {out[key]!r}")
-        out[key] = int(out[key])
-    sel = list(out["scatter_objectives"])
-    if len(sel) != 3 or len(set(sel)) != 3 or any(int(s) != s or s < 1 for s in sel):
-        raise ValueError(
-            f"tracking.scatter_objectives must be 3 distinct 1-based objective numbers, got {sel!r}"
-        )
-    out["scatter_objectives"] = [int(s) for s in sel]
-    if n_obj is not None and n_obj >= 3 and max(out["scatter_objectives"]) > n_obj:
+    merged = {**DEFAULTS, **to_plain(settings)}
+    if merged["name"] != "rerun":   # another tracker's settings (tracking=none has none of these keys)
+        raise ValueError(f"tracking.name must be rerun for the rerun tracker, got {merged['name']!r}")
+    out = TRACKING(merged, "tracking")
+    sel = out["scatter_objectives"]
+    if n_obj is not None and n_obj >= 3 and max(sel) > n_obj:
         raise ValueError(f"tracking.scatter_objectives must be 3 distinct objective numbers in 1..{n_obj}, "
                          f"got {sel!r}")
-    if not str(out["file"]) or Path(str(out["file"])).name != str(out["file"]):
-        raise ValueError(f"tracking.file must be a file name (no folder), got {out['file']!r}")
     return out
 
 
@@ -679,7 +663,7 @@ def make_blueprint(objective_names: list[str], n_joints: int, scatter_names: lis
     velocity / torque grids, error and IAE), 2 Config (summary and resolved config)."""
     import rerun.blueprint as rrb
 
-    n_obj, n = len(objective_names), n_joints
+    n = n_joints
     progress = rrb.Vertical(
         rrb.Horizontal(
             rrb.Vertical(
