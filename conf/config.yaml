@@ -1,11 +1,11 @@
 # puma_bench: the Hydra app's root config. Groups mirror the code's modules:
-#   robot/     puma_bench.robots      the arm's parameters (and its trajectory)
-#   scenario/  puma_bench.scenario    closed-loop setting (ideal | paper | realistic)
-#   operators/ puma_bench.operators   variation operators (realvalued | realvalued_line | sbx_pm)
-#   algorithm/ puma_bench.backends    MOEA (nsga2 | nsga3 | moead | smsemoa | agemoea | tpe)
-#   backend/   puma_bench.backends    library (pymoo | deap | optuna | an installed plugin: docs/backend.md)
-#   tracking/  puma_bench.tracking    rerun recording (rerun | none)
-#   experiment/                        named set-ups (realvalued, sbx_pm, compare, paper, smoke, ...)
+#   robot/     puma_bench.model.robots           the arm's parameters (and its trajectory)
+#   scenario/  puma_bench.model.scenario         closed-loop setting (ideal | paper | realistic)
+#   operators/ puma_bench.optimise.operators     variation operators (realvalued | realvalued_line | sbx_pm)
+#   algorithm/ puma_bench.optimise.backends      MOEA (nsga2 | nsga3 | moead | smsemoa | agemoea | tpe)
+#   backend/   puma_bench.optimise.backends      library (pymoo | deap | optuna | an installed plugin: docs/backend.md)
+#   tracking/  puma_bench.tracking               rerun recording (rerun | none)
+#   experiment/                                  named set-ups (realvalued, sbx_pm, compare, paper, smoke, ...)
 defaults:
   - robot: puma560
   - scenario: realistic
@@ -17,7 +17,7 @@ defaults:
   - experiment: null   # after _self_, so that an experiment's values override the defaults below
   - override hydra/job_logging: none   # the app prints its progress; no empty per-run log file
   - override hydra/sweeper: puma_bench   # Hydra's basic sweeper, each distinct config composed once
-  - override hydra/launcher: puma_bench  # the jobs on every core, in workers forked from the app (puma_bench.launcher)
+  - override hydra/launcher: puma_bench  # the jobs on every core, in workers forked from the app (puma_bench.app.launcher)
 
 experiment_name: adhoc     # set by conf/experiment/*.yaml; names the output folder
 seed: 0                    # seeds the back end's generator (same seed + config = same bits)
@@ -25,7 +25,7 @@ pop_size: 100              # individuals
 n_gen: 100                 # generations after the initial population (evaluations = pop_size * (n_gen + 1))
 evaluator: numba           # numba (compiled kernel) | pinocchio (reference path)
 num_threads: auto          # evaluator threads per run: auto = all cores when runs go one after another
-                           # (single run, basic launcher), cores // jobs at once otherwise (puma_bench.threads)
+                           # (single run, basic launcher), cores // jobs at once otherwise (puma_bench.core.threads)
 output_root: experiments   # where sweeps and runs are written (relative to the working directory)
 archive_mc_samples: 32768  # Monte Carlo points of the archive-HV estimate (s.e. <= 0.5/sqrt(n) = 0.003)
 print_every: 1             # console line every k generations (0 = final line only)
@@ -34,7 +34,7 @@ max_jobs: 1000             # a sweep of more jobs than this runs only with --yes
 hydra:
   help:
     app_name: puma_bench
-    # --help stays short (< 80 lines, tests/test_app.py); the full config: --cfg job
+    # --help stays short (< 80 lines, tests/app/test_app.py); the full config: --cfg job
     header: |
       puma_bench: MOEA benchmark on robot-arm computed-torque gain tuning (PD gains, one IAE objective per joint).
       Usage: python -m puma_bench [group=option ...] [key=value ...]
@@ -88,7 +88,7 @@ hydra:
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}
   callbacks:
     sweep_outputs:
-      _target_: puma_bench.callbacks.SweepOutputs
+      _target_: puma_bench.app.callbacks.SweepOutputs
       # the question the sweep's report answers (settings.REPORT; python -m puma_bench.report reads it
       # back from the sweep's multirun.yaml, and --compare / --baseline override it):
       compare: [operators]            # groups that differ only in these factors are compared pairwise

@@ -1,6 +1,6 @@
 # Thresholds and budgets of the validity check, `python -m puma_bench.validity robot=... scenario=...`
-# (puma_bench/validity.py): does a robot x scenario measure search, or its search box?
-# Not a Hydra group: read by puma_bench.validity only. Budget keys may be overridden on the command
+# (puma_bench/checks/validity.py): does a robot x scenario measure search, or its search box?
+# Not a Hydra group: read by puma_bench.checks.validity only. Budget keys may be overridden on the command
 # line (smaller budgets for tests); thresholds may not (they are the issue's bars, see issue 12).
 budget:
   # NSGA-II (pymoo, Deb et al. 2002 defaults: SBX eta 15 p 0.9, PM eta 20) on the in-box problem:

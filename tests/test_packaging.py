@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_editable_install_finds_the_checkout_conf():
-    from puma_bench.paths import conf_dir
+    from puma_bench.core.paths import conf_dir
 
     assert conf_dir() == ROOT / "conf"
 
@@ -32,7 +32,7 @@ def test_wheel_ships_conf_and_the_app_runs_from_it(tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(wheel)],
                    check=True, capture_output=True, timeout=300)
     env = {"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"}
-    probe = subprocess.run([sys.executable, "-c", "import puma_bench.paths as p; print(p.__file__); print(p.conf_dir())"],
+    probe = subprocess.run([sys.executable, "-c", "import puma_bench.core.paths as p; print(p.__file__); print(p.conf_dir())"],
                            capture_output=True, text=True, cwd=tmp_path, env=env, check=True)
     module_file, conf = probe.stdout.split()
     assert module_file.startswith(str(site)) and conf.startswith(str(site))

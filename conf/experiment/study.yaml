@@ -3,13 +3,13 @@
 # experiments/study/ (re-running the same command resumes: finished jobs are skipped) and writes
 # reports/study.md + reports/study.csv (one long table, baselines included).
 #
-# Arms (the union of Cartesian products, puma_bench.study.StudySweeper), PUMA 560, realistic:
+# Arms (the union of Cartesian products, puma_bench.app.study.StudySweeper), PUMA 560, realistic:
 #   grid     NSGA-II x {realvalued, realvalued_line, sbx_pm} x pop {8,16,32,64} x n_gen {8,16,32,64}
 #   manyobj  NSGA-III and AGE-MOEA x the 3 families at the study's default cell 32 x 32 (the grid's centre)
 #   random   random search (backend=random algorithm=random) in every grid cell, equal evaluations
 #   suite    NSGA-II x the 3 families x every other arm of conf/robot at 32 x 32 (the PUMA 560's is the grid's cell)
 #   fixed-point baselines (best uniform gain vector, the paper's Table 1): evaluated once per problem by
-#            the report (puma_bench.study.fixed_baselines), rows of the same long table.
+#            the report (puma_bench.app.study.fixed_baselines), rows of the same long table.
 #
 # Seeds: 30 in every arm (Arcuri & Briand's minimum). The power calculation
 # (puma_bench.report.power.seeds_for_power, 4,000 simulated replicates per n): two-sided Wilcoxon
@@ -49,7 +49,7 @@ study:
   tests: 16          # Holm family: one indicator x one pair of families x the 16 cells
   margin: 0.06       # TOST equivalence margin on A12 (|A12 - 0.5| < 0.06 = negligible)
   report: reports/study.md
-  validity: true     # run puma_bench.validity's check for the report's first section
+  validity: true     # run puma_bench.checks.validity's check for the report's first section
   simulate: true
 hydra:
   launcher:
@@ -65,7 +65,7 @@ hydra:
         exclude_keys: [experiment, study.report, study.validity, study.simulate, output_root, print_every]
   callbacks:
     sweep_outputs:
-      _target_: puma_bench.study.StudyOutputs
+      _target_: puma_bench.app.study.StudyOutputs
   sweeper:
     params:
       seed: range(0,30)

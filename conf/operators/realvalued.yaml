@@ -1,6 +1,6 @@
 # The paper's operators (section 4, ref [20]): GEATbx "real valued recombination" (intermediate)
 # and "real valued mutation" (H. Pohlheim, GEATbx documentation; after the Breeder GA of
-# Muehlenbein & Schlierkamp-Voosen 1993). Formulas and repair rules: puma_bench/operators.py.
+# Muehlenbein & Schlierkamp-Voosen 1993). Formulas and repair rules: puma_bench/optimise/operators.py.
 # Every key is required; override from the command line, e.g. operators.crossover.d=0.5.
 name: realvalued
 crossover:

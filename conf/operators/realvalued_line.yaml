@@ -1,7 +1,7 @@
 # Variant of realvalued.yaml with GEATbx *line* recombination instead of intermediate (the paper,
 # section 4, ref [20], does not say which real valued recombination it used; intermediate is our default).
 # Otherwise as realvalued.yaml: "real valued mutation" (H. Pohlheim, GEATbx documentation; after the Breeder GA of
-# Muehlenbein & Schlierkamp-Voosen 1993). Formulas and repair rules: puma_bench/operators.py.
+# Muehlenbein & Schlierkamp-Voosen 1993). Formulas and repair rules: puma_bench/optimise/operators.py.
 # Every key is required; override from the command line, e.g. operators.crossover.d=0.5.
 name: realvalued_line
 crossover:

@@ -1,4 +1,4 @@
-# PUMA 560: kinematics and dynamics as data; puma_bench.robots builds the pinocchio.Model from it.
+# PUMA 560: kinematics and dynamics as data; puma_bench.model.robots builds the pinocchio.Model from it.
 #
 # Sources
 #   [AKB86] B. Armstrong, O. Khatib, J. Burdick, "The explicit dynamic model and inertial parameters

@@ -29,6 +29,6 @@ divergence:
   penalty: 2000.0            # rad: the IAE given to every joint of a diverged individual (must exceed n_samples * (q_max + max|q_des|))
 # Hypervolume reference point, rad, one per joint. auto: 1.1 x the per-joint maximum IAE over the
 # non-diverged of 1000 gain vectors drawn uniformly in the search box (numpy default_rng(0)), rounded
-# up to 3 significant digits, at least 1e-6 (puma_bench.problem.derived_reference), so that
+# up to 3 significant digits, at least 1e-6 (puma_bench.problem.problem.derived_reference), so that
 # practically every non-diverged solution dominates it; or a list of n numbers.
 hv_reference: auto

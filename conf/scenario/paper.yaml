@@ -33,7 +33,7 @@ divergence:
   penalty: 2000.0
 # Hypervolume reference point, rad, one per joint. auto: 1.1 x the per-joint maximum IAE over the
 # non-diverged of 1000 gain vectors drawn uniformly in the search box (numpy default_rng(0)), rounded
-# up to 3 significant digits, at least 1e-6 (puma_bench.problem.derived_reference), so that
+# up to 3 significant digits, at least 1e-6 (puma_bench.problem.problem.derived_reference), so that
 # practically every non-diverged solution dominates it; or a list of n numbers.
 # PUMA 560 here: [38.4, 116.0, 231.0, 1e-6, 57.6, 1e-6] (IAE_4 = IAE_6 = 0: floor).
 hv_reference: auto

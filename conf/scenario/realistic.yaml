@@ -10,7 +10,7 @@
 # Why the delay matters: it is the element of a real digital loop that limits useful gain. Without it
 # (scenario realistic_boxbound) the IAE falls monotonically as the gains grow, so any search box
 # makes the front; with it, uniform gains kd = 2 sqrt(kp) give an IAE sum with an interior minimum
-# (tests/test_problem_validity.py), and the stability region of the loop is bounded.
+# (tests/problem/test_problem_validity.py), and the stability region of the loop is bounded.
 name: realistic
 control: zoh
 initial_state: trajectory
@@ -44,11 +44,11 @@ plant:
   torque_saturation: true
 controller:
   payload: 0.0
-# The search box from physics, one rule for every robot (puma_bench.scenario._gain_box). Per joint j:
+# The search box from physics, one rule for every robot (puma_bench.model.scenario._gain_box). Per joint j:
 #   kp_j in [0, margin kp_max / alpha_j],  kd_j in [0, margin kd_max / alpha_j]
 # - (kp_max, kd_max): the bounding box of the stability region of the nominal loop (the
 #   feedback-linearised double integrator per joint, ZOH at dt, the delay, the velocity estimate),
-#   from the roots of its characteristic polynomial (puma_bench.stability.stability_box); here
+#   from the roots of its characteristic polynomial (puma_bench.model.stability.stability_box); here
 #   (dt = 0.01 s, one period, measured velocity) kp_max = 2490 1/s^2, kd_max = 99.9 1/s.
 # - alpha_j = min over the trajectory of M_controller,jj / M_plant,jj (CRBA of both models): the
 #   payload the controller does not know makes the plant heavier, the loop gain is alpha kp, so gains
@@ -70,7 +70,7 @@ divergence:
   penalty: 2000.0
 # Hypervolume reference point, rad, one per joint. auto: 1.1 x the per-joint maximum IAE over the
 # non-diverged of 1000 gain vectors drawn uniformly in the search box (numpy default_rng(0)), rounded
-# up to 3 significant digits, at least 1e-6 (puma_bench.problem.derived_reference; resolved when a
+# up to 3 significant digits, at least 1e-6 (puma_bench.problem.problem.derived_reference; resolved when a
 # run needs it, never when a config is loaded), so that practically every non-diverged solution
 # dominates it; or a list of n numbers.
 hv_reference: auto

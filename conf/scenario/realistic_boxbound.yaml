@@ -3,7 +3,7 @@
 # falling as gains grow far past the [0, 100] box, so the front is made by the box (uniform kp = 3000
 # dominates every point of it), and on the paper's trajectory joints 4 and 6 never move (their IAE is
 # sub-milliradian coupling residue governed by the Coulomb smoothing eps). `python -m
-# puma_bench.validity scenario=realistic_boxbound` fails, with these reasons. Use `realistic`.
+# puma_bench.checks.validity scenario=realistic_boxbound` fails, with these reasons. Use `realistic`.
 #
 # A digital computed-torque controller: control at 100 Hz with zero-order hold,
 # a 2.5 kg payload (the PUMA 560's rated payload) the controller's model does not know, the motor
@@ -39,7 +39,7 @@ divergence:
   penalty: 2000.0
 # Hypervolume reference point, rad, one per joint. auto: 1.1 x the per-joint maximum IAE over the
 # non-diverged of 1000 gain vectors drawn uniformly in the search box (numpy default_rng(0)), rounded
-# up to 3 significant digits, at least 1e-6 (puma_bench.problem.derived_reference), so that
+# up to 3 significant digits, at least 1e-6 (puma_bench.problem.problem.derived_reference), so that
 # practically every non-diverged solution dominates it; or a list of n numbers.
 # PUMA 560 here: [35.0, 43.2, 64.2, 0.0159, 47.0, 0.000303].
 hv_reference: auto

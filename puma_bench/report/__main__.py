@@ -30,7 +30,7 @@ def main(argv=None) -> int:
     ap.add_argument("--min-runs", type=int, default=5, help="groups with fewer runs get no test")
     ap.add_argument("--no-simulate", action="store_true", help="skip re-simulating the best run")
     a = ap.parse_args(argv)
-    from ..settings import REPORT, ConfigError, parse_levels
+    from puma_bench.core.settings import REPORT, ConfigError, parse_levels
 
     try:   # the command line's question through the same rules as the config's (settings.REPORT)
         baseline = REPORT["baseline"](parse_levels(a.baseline, "--baseline"), "--baseline") \

@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ..cores import in_threads
-from ..metrics import best_compromise
+from puma_bench.core.cores import in_threads
+from puma_bench.indicators.metrics import best_compromise
 from . import indicators as ind
 from . import statistics as st
 from .loading import GROUP_FACTORS, Run

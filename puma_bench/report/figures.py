@@ -6,7 +6,7 @@ Drawing (text layout, rasterising, PNG encoding) is most of a report's time. Ins
 :func:`drawing` a figure is not drawn where it is built: it is pickled when saved, before anything
 has drawn it, and sent to worker processes that draw and write it while the report goes on (measured 2026-12-16 on a
 10-run sweep: 7 figures, 6-7 s of a 13 s report). A figure pickled before its first draw renders to
-the same PNG bytes as the original (tested: ``tests/test_report.py``).
+the same PNG bytes as the original (tested: ``tests/report/test_report.py``).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy import stats
 
-from ..lifecycle import fork_is_safe
+from puma_bench.core.lifecycle import fork_is_safe
 from . import analysis as an
 
 DPI = 110
@@ -54,7 +54,7 @@ def _draw(blob: bytes, path: Path) -> None:
 def figure_workers(cores: int | None = None) -> int:
     """Worker processes for :func:`drawing` (``auto``): one per core, at most 4 (the report's own process
     mostly waits for them once the analysis is done); 0 on one core, where a worker only adds work."""
-    from ..cores import available_cores
+    from puma_bench.core.cores import available_cores
 
     n = available_cores() if cores is None else int(cores)
     return 0 if n <= 1 else min(4, n)
@@ -68,8 +68,8 @@ def drawing(workers: int):
     the figures go to workers.
 
     The workers are forked, so they start at once with matplotlib already imported and never re-run a
-    user's script (spawn would); only when :func:`puma_bench.lifecycle.fork_is_safe`, else the figures are
-    drawn here (as when the fork fails). A worker exits when this process dies (:func:`puma_bench.lifecycle.watch_parent`),
+    user's script (spawn would); only when :func:`puma_bench.core.lifecycle.fork_is_safe`, else the figures are
+    drawn here (as when the fork fails). A worker exits when this process dies (:func:`puma_bench.core.lifecycle.watch_parent`),
     so none outlives it holding an inherited file lock. Other threads started by libraries (BLAS pools,
     rerun's) are not touched by a child that only draws with matplotlib."""
     outer = _POOL.get()
@@ -79,7 +79,7 @@ def drawing(workers: int):
         import os
         from concurrent.futures import ProcessPoolExecutor
 
-        from ..lifecycle import watch_parent
+        from puma_bench.core.lifecycle import watch_parent
 
         try:
             executor = ProcessPoolExecutor(int(workers), mp_context=multiprocessing.get_context("fork"),

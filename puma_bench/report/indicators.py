@@ -10,7 +10,7 @@ maximum is ``1.1^k``).
 
 Bounding the cost of HV in six objectives (exact HV grows steeply with the number of points):
 
-* ``exact``: pymoo's HV (via :func:`puma_bench.metrics.hypervolume`), used when every non-dominated set
+* ``exact``: pymoo's HV (via :func:`puma_bench.indicators.metrics.hypervolume`), used when every non-dominated set
   of the section has at most ``exact_max`` points (default 100: <= 5 ms per HV in 6-D).
 * ``mc``: otherwise, a seeded Monte Carlo estimate: ``n_samples`` points drawn uniformly in
   ``[0, 1.1]^k`` (one sample set per section, shared by all runs -- common random numbers, so the
@@ -32,9 +32,9 @@ import numpy as np
 from numba import njit, prange
 from pymoo.indicators.igd_plus import IGDPlus
 
-from .. import schema
-from ..metrics import hypervolume
-from ..pareto import nondominated_mask
+from puma_bench.core import schema
+from puma_bench.indicators.metrics import hypervolume
+from puma_bench.indicators.pareto import nondominated_mask
 
 REFERENCE = 1.1
 

@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import results, schema
-from ..settings import GROUP_FACTORS  # noqa: F401  (summary.json fields that make a group of runs)
+from puma_bench.core import schema
+from puma_bench.run import results
+from puma_bench.core.settings import GROUP_FACTORS  # noqa: F401  (summary.json fields that make a group of runs)
 
 def sweep_question(folder) -> dict | None:
     """The question a sweep's own report answered, ``{"compare": [...], "baseline": {...}}``: the
@@ -27,7 +28,7 @@ def sweep_question(folder) -> dict | None:
     naming the file for one that does not parse or holds bad values."""
     from omegaconf import OmegaConf
 
-    from ..settings import REPORT, ConfigError, check
+    from puma_bench.core.settings import REPORT, ConfigError, check
 
     f = Path(folder) / "multirun.yaml"
     if not f.is_file():
@@ -47,8 +48,8 @@ def conf_question() -> dict:
     report of folders that record none (run folders, sweeps made before it was recorded) answers."""
     import yaml
 
-    from ..paths import conf_dir
-    from ..settings import REPORT, check
+    from puma_bench.core.paths import conf_dir
+    from puma_bench.core.settings import REPORT, check
 
     cb = yaml.safe_load((conf_dir() / "config.yaml").read_text())["hydra"]["callbacks"]["sweep_outputs"]
     return check({k: cb.get(k) for k in REPORT}, REPORT, "conf/config.yaml: hydra.callbacks.sweep_outputs")
@@ -127,7 +128,7 @@ class Run:
 
 def find_run_dirs(paths) -> list[Path]:
     """Every run folder at or below ``paths`` (sorted, unique): the index the sweep's job table, the
-    resume check and ``python -m puma_bench.runs`` use too (:func:`puma_bench.results.find_runs`)."""
+    resume check and ``python -m puma_bench.runs`` use too (:func:`puma_bench.run.results.find_runs`)."""
     return results.find_runs(paths)
 
 
@@ -223,7 +224,7 @@ def load_run(d: Path) -> Run | Skipped:
 def load_runs(paths) -> tuple[list[Run], list[Skipped]]:
     """All runs below ``paths``: (complete runs, skipped run folders)."""
     runs, skipped, first = [], [], {}
-    from ..cores import in_threads
+    from puma_bench.core.cores import in_threads
 
     for d, r in zip(dirs := find_run_dirs(paths), in_threads(load_run, dirs)):
         if not isinstance(r, Run):

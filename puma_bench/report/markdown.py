@@ -14,8 +14,8 @@ from . import analysis as an
 from . import figures as fg
 from . import statistics as st
 from . import suite
-from .. import schema
-from ..provenance import git_commit, package_versions
+from puma_bench.core import schema
+from puma_bench.core.provenance import git_commit, package_versions
 from .indicators import REFERENCE
 from .loading import load_runs
 
@@ -352,7 +352,7 @@ REFERENCE_NAME = "paper_table1"
 
 
 def _best_run_md(sec, files_dir: Path, rel: str, opts) -> list[str]:
-    from ..metrics import best_compromise
+    from puma_bench.indicators.metrics import best_compromise
 
     best = sec.best_run()
     L = ["### Overall best run vs the hand-tuned reference gains\n"]
@@ -369,8 +369,8 @@ def _best_run_md(sec, files_dir: Path, rel: str, opts) -> list[str]:
     x = r.archive_X[i]
     robot, scenario = _run_config(r)
     try:
-        from ..problem import reference_gains, simulate
-        from ..robots import robot_data
+        from puma_bench.problem.problem import reference_gains, simulate
+        from puma_bench.model.robots import robot_data
 
         has_ref = REFERENCE_NAME in (robot_data(robot).get("reference_gains") or {})
         x_ref = reference_gains(REFERENCE_NAME, robot=robot) if has_ref else None

@@ -15,9 +15,10 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from .. import results, schema
-from ..metrics import hypervolume
-from ..pareto import nondominated_mask
+from puma_bench.core import schema
+from puma_bench.run import results
+from puma_bench.indicators.metrics import hypervolume
+from puma_bench.indicators.pareto import nondominated_mask
 
 HV_REFERENCE = {
     "realistic": [35.0, 43.2, 64.2, 0.0159, 47.0, 0.000303],

@@ -136,7 +136,7 @@ def merge_sweep(sweep_dir: Path | str, out: Path | str | None = None, *, name: s
     differ from its summary.json's checksums, or a recording is cut), the CLI fails or a recording id
     is missing from the result. Returns the output path.
     """
-    from .. import results
+    from puma_bench.run import results
     from .rerun_tracker import verify_recording
 
     disable_analytics()

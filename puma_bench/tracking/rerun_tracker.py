@@ -49,8 +49,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..paths import load_group, to_plain
-from ..settings import TRACKING
+from puma_bench.core.paths import load_group, to_plain
+from puma_bench.core.settings import TRACKING
 from .base import GenerationStats, RunMeta
 
 APPLICATION_ID = "puma_bench"
@@ -296,7 +296,7 @@ class RerunTracker:
         run_dir = Path(meta.run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)
         self.path = run_dir / s["file"]
-        from ..results import tmp_path
+        from puma_bench.run.results import tmp_path
 
         self.tmp_path = tmp_path(self.path)   # a name only this process makes (never a user's file)
         self.recording_id = recording_id_for(run_dir, meta.seed) if s["deterministic_id"] else str(uuid.uuid4())

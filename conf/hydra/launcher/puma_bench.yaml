@@ -1,4 +1,4 @@
-# The app's launcher, the default of every sweep (conf/config.yaml): puma_bench.launcher.PoolLauncher.
+# The app's launcher, the default of every sweep (conf/config.yaml): puma_bench.app.launcher.PoolLauncher.
 # n_jobs jobs at once (at most one per job of the batch) in worker processes forked from the app's
 # process, so they start without a new interpreter; a serial kernel not yet compiled is compiled
 # once, before the fork. Each job gets cores // (jobs at once) evaluator threads (num_threads: auto). A batch of one job, or n_jobs: 1, runs in the app's process, as

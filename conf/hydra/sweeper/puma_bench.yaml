@@ -1,8 +1,8 @@
-# The app's sweeper, the default of every call (conf/config.yaml): puma_bench.study.StudySweeper.
+# The app's sweeper, the default of every call (conf/config.yaml): puma_bench.app.study.StudySweeper.
 # - Without `arms` it is Hydra's basic sweeper (same jobs, order, batches and folders), except that
 #   its launcher composes each distinct config once and derives the jobs differing only in seed,
-#   pop_size or n_gen from it (puma_bench.compose_cache; about 1 s per job saved on a 2-core
-#   machine; tests/test_compose_cache.py checks the derived configs against Hydra's own composes).
+#   pop_size or n_gen from it (puma_bench.app.compose_cache; about 1 s per job saved on a 2-core
+#   machine; tests/app/test_compose_cache.py checks the derived configs against Hydra's own composes).
 # - With `arms` (experiment=study): the UNION of the Cartesian products listed there (one arm =
 #   {key: sweep string}); `params` apply to every arm (e.g. the seeds); a key given on the command
 #   line replaces that key in every arm.

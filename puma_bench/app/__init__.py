@@ -1,0 +1,1 @@
+"""The application: the command line, its config checks, sweeper, launcher, callbacks, folders and runs listing."""

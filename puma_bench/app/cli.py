@@ -1,0 +1,323 @@
+"""The experiment app: ``python -m puma_bench [experiment=NAME] [key=value ...]`` (Hydra).
+
+One sweep rule: any swept value makes the call a multirun, ``--multirun`` optional. A sweep is a
+comma list (``pop_size=8,12``), an integer range ``key=a..b`` (inclusive, as users write it:
+``seed=0..9`` is ``seed=range(0,10)``) or Hydra's ``range()``/``choice()``/``glob()``; a list in
+brackets (``robot.torque_limits=[1,2,3]``) or a quoted string (``key='a,b'``) is one value.
+Configs are validated before Hydra creates any folder: a bad value prints one line naming the key
+and the allowed range, and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+import traceback
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from hydra.errors import HydraException
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from .config import ConfigError
+from puma_bench.core.paths import conf_dir, to_plain
+from .searchpath import register as _register_backend_configs
+
+
+_RANGE = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<a>-?\d+)\.\.(?P<b>-?\d+)$")
+_RANGEISH = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<value>-?\d*\.\.-?\d*)$")
+_NO_VALIDATION = {"--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc",
+                  "--version", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd"}
+_MULTIRUN = {"-m", "--multirun"}
+
+
+class UsageError(ValueError):
+    pass
+
+
+def rewrite_ranges(args: list[str], multirun: bool = True) -> list[str]:
+    """Turn every ``key=a..b`` into ``key=range(a,b+1)``, adding ``--multirun`` if any was found
+    (``multirun`` false: the call only shows a config (--cfg, --info, --help), where a range is an error)."""
+    out, found = [], False
+    for arg in args:
+        m = _RANGE.match(arg)
+        if m:
+            a, b = int(m["a"]), int(m["b"])
+            if b < a:
+                raise UsageError(f"{m['key']}={a}..{b}: an inclusive range a..b needs a <= b")
+            out.append(f"{m['key']}=range({a},{b + 1})")
+            found = True
+        elif _RANGEISH.match(arg):
+            raise UsageError(f"{arg}: malformed range; write key=a..b with integers a <= b (e.g. seed=0..9)")
+        else:
+            out.append(arg)
+    if found and not multirun:
+        raise UsageError("a range key=a..b makes a sweep, but --cfg / --info / --help show one config: "
+                         "give a single value")
+    if found and not _MULTIRUN & set(out):
+        out.insert(0, "--multirun")
+    return out
+
+
+def is_sweep(overrides: list[str]) -> bool:
+    """True if an override sweeps (Hydra's parser decides: ``a,b``, ``range()``, ``choice()``, ``glob()``;
+    ``[a,b]`` and ``'a,b'`` are single values). Raises Hydra's parse error on a malformed override."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    return any(o.is_sweep_override() for o in OverridesParser.create().parse_overrides(overrides))
+
+
+def check_backend(overrides: list[str]) -> None:
+    """``backend=NAME`` (or a sweep of names) must name an installed back end: one line naming them
+    (Hydra's own message would list the config files over several lines)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from puma_bench.optimise.backends import available_backends
+
+    for o in OverridesParser.create().parse_overrides(overrides):
+        if o.get_key_element().lstrip("+~") != "backend" or o.is_delete():
+            continue
+        for name in (o.sweep_string_iterator() if o.is_sweep_override() else [o.get_value_element_as_str()]):
+            if name not in available_backends():
+                raise UsageError(f"backend={name}: unknown back end; allowed: {', '.join(available_backends())} "
+                                 f"(installed in the entry-point group puma_bench.backends)")
+
+
+def _configs_to_check(overrides: list[str]):
+    """The configs the call would run, every combination of the swept values (Hydra's and the
+    experiment's own ``hydra.sweeper.params``), Hydra's parser expanding each sweep. Hydra composes
+    once per combination of swept config *groups* (``operators=a,b``); the swept values of plain
+    keys (``pop_size=20..400``) are set on a copy of that config, so a long sweep costs no composes."""
+    import itertools
+
+    from hydra import compose, initialize_config_dir
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parser = OverridesParser.create()
+    parsed = parser.parse_overrides(overrides)
+    fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
+    sweeps = {o.get_key_element(): _sweep_values(o) for o in parsed if o.is_sweep_override()}
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        base = fixed + [f"{k}={v[0]}" for k, v in sweeps.items()]
+        cfg = compose("config", overrides=base, return_hydra_config=True)
+        params = cfg.hydra.sweeper.get("params") or {}
+        yield cfg
+        from_params = False
+        for key, value in params.items():
+            if key not in sweeps:
+                from_params = True
+                sweeps[key] = list(parser.parse_overrides([f"{key}={value}"])[0].sweep_string_iterator())
+        if not sweeps:
+            return
+        groups = {k: v for k, v in sweeps.items() if _is_group(k)}
+        # Hydra's own keys are not ours to check; a seed never makes a config invalid beyond its own
+        # range, so each seed is checked once (with the first combination), not with every combination
+        plain = {k: v for k, v in sweeps.items() if k not in groups and not k.startswith("hydra.") and k != "seed"}
+        seeds = sweeps.get("seed", [])
+
+        def with_values(composed, keys, values):
+            job = composed.copy()
+            for key, value in zip(keys, values):
+                OmegaConf.update(job, key.lstrip("+"), parser.parse_override(f"{key}={value}").value(),
+                                 merge=True, force_add=key.startswith("+"))
+            return job
+
+        for i, gcombo in enumerate(itertools.product(*groups.values())):
+            if i == 0 and not from_params:   # the base compose is this combination (every sweep at its first value)
+                composed = cfg
+            else:
+                composed = compose("config", overrides=fixed + [f"{k}={v}" for k, v in zip(groups, gcombo)]
+                                   + [f"{k}={v[0]}" for k, v in plain.items()] + [f"seed={s}" for s in seeds[:1]])
+            for combo in itertools.product(*plain.values()):
+                yield with_values(composed, plain, combo)
+            if i == 0:
+                for seed in seeds[1:]:
+                    yield with_values(composed, ["seed"], [seed])
+
+
+def _sweep_values(override) -> list[str]:
+    """The values of a sweep override to validate. A seed range is checked at its two ends only: a
+    seed's validity is its range, so ``seed=0..1000000`` costs two checks, not a million (O(1))."""
+    from hydra.core.override_parser.types import RangeSweep
+
+    value = override.value()
+    if override.get_key_element() == "seed" and isinstance(value, RangeSweep) and value.step == 1 \
+            and isinstance(value.start, int) and isinstance(value.stop, int) and value.stop > value.start + 1:
+        return [str(value.start), str(value.stop - 1)]
+    return list(override.sweep_string_iterator())
+
+
+def _is_group(key: str) -> bool:
+    """A config group of the app (``operators``, ``robot``, ``experiment``, ...), or one of Hydra's."""
+    key = key.lstrip("+~").split("@")[0]
+    return (conf_dir() / key).is_dir() or key.startswith("hydra/")
+
+
+def check_overrides(overrides: list[str]) -> bool:
+    """Validate every config the call would run; True if the experiment sweeps by itself
+    (``hydra.sweeper.params``), i.e. the call is a multirun even without ``-m``."""
+    from .config import validate
+
+    sweeps_itself, arms = False, {}
+    for cfg in _configs_to_check(overrides):
+        plain = OmegaConf.to_container(cfg, resolve=False)
+        hydra_cfg = plain.pop("hydra", None)
+        if hydra_cfg is not None:
+            sweeps_itself = bool((hydra_cfg.get("sweeper") or {}).get("params"))
+            arms = (hydra_cfg.get("sweeper") or {}).get("arms") or {}
+        validate(to_plain(OmegaConf.create(plain)))
+    if arms:   # the study sweeper (puma_bench.app.study): every arm's configs too
+        from .study import arm_overrides
+
+        for arm in (a for a in arms.values() if a):
+            for cfg in _configs_to_check(arm_overrides(arm, overrides)):
+                plain = OmegaConf.to_container(cfg, resolve=False)
+                plain.pop("hydra", None)
+                validate(to_plain(OmegaConf.create(plain)))
+    return sweeps_itself
+
+
+def _task(cfg: DictConfig) -> float | None:
+    from .folders import FolderError, FolderLock
+    from puma_bench.core.lifecycle import die_with_parent
+
+    hc = HydraConfig.get()
+    if "joblib" in str(hc.launcher.get("_target_", "")):
+        die_with_parent()   # a local worker; a Slurm job outlives the submitting process by design
+    run_dir = Path(hc.runtime.output_dir)
+    try:
+        lock = FolderLock(run_dir, "run").acquire()
+    except FolderError as err:
+        print(f"puma_bench: error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+    try:
+        return _locked_task(cfg, hc, run_dir)
+    finally:
+        lock.release()
+
+
+def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
+    from hydra.types import RunMode
+
+    from puma_bench.run import results
+    from .console import job_say, shown
+    from puma_bench.run.run import execute
+
+    # in a sweep every line of the job says which job it is, [3], whichever launcher interleaves them
+    say = job_say(hc.job.num if hc.mode == RunMode.MULTIRUN else None)
+    plain = to_plain(cfg)
+    digest = results.config_digest(plain)
+    done = results.read_summary(run_dir)
+    if done is not None and done.get("config_digest") == digest:
+        say(f"skipping {shown(run_dir)}: complete (summary.json present, same config, final HV {done['final_hv']:.4f})")
+        return done["final_hv"]
+    if done is not None:
+        say(f"recomputing {shown(run_dir)}: its summary.json was made with a different config")
+    elif (status := results.run_status(run_dir))[0] == "corrupt":
+        say(f"recomputing {shown(run_dir)}: corrupt ({status[1]})")
+    from puma_bench.core.threads import resolve_num_threads
+
+    plain["num_threads"] = resolve_num_threads(plain["num_threads"], hc.launcher)  # auto: from the launcher, cores
+    if plain["evaluator"] == "numba":
+        from puma_bench.dynamics import kernel
+
+        parallel = int(plain["num_threads"]) > 1
+        if not kernel.is_compiled_cached(parallel=parallel):
+            say("compiling the simulation kernel (first run only) ...")
+            say(f"compiled in {kernel.warmup(parallel=parallel):.1f} s")
+    trackers = []
+    if plain["tracking"]["enabled"]:
+        from hydra.types import RunMode
+
+        from puma_bench.tracking.rerun_tracker import RerunTracker, is_light
+
+        light = hc.mode == RunMode.MULTIRUN and is_light(plain["tracking"], hc.job.num)  # a big sweep stays small
+        trackers.append(RerunTracker(plain["tracking"], light=light))
+    command = " ".join(["python -m puma_bench", *hc.overrides.task])
+    try:
+        summary = execute(plain, run_dir, trackers=trackers, config_yaml=OmegaConf.to_yaml(cfg), command=command,
+                          extra={"config_digest": digest}, say=say)
+    except BaseException as err:
+        try:
+            results.write_json({"type": type(err).__name__, "message": str(err),
+                                "traceback": traceback.format_exc()}, run_dir / results.ERROR)
+        except OSError:
+            pass   # e.g. the disk is full: the one line below still says why
+        if results.is_disk_full(err):
+            print(f"puma_bench: error: No space left on device: {run_dir}", file=sys.stderr)
+            raise SystemExit(1) from None
+        raise
+    extra = ""
+    if plain["experiment_name"] == "paper":
+        extra = "  (the paper, MATLAB R2012a: 0.3341 s)"
+    say(f"done: final HV {summary['final_hv']:.4f}, archive HV {summary['final_archive_hv']:.4f}, "
+        f"elapsed time {summary['wall_time']:.4f} s{extra}; results in {shown(run_dir)}")
+    return summary["final_hv"]
+
+
+_app = hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="config")(_task)
+
+
+_HELD = []   # the sweep folder's lock, held until the process exits
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = list(sys.argv[1:] if argv is None else argv)
+    _register_backend_configs()  # installed back ends' conf/backend/<name>.yaml (docs/backend.md)
+    yes = "--yes" in args
+    args = [a for a in args if a != "--yes"]
+    try:
+        inspect_only = bool(_NO_VALIDATION & set(args))
+        args = rewrite_ranges(args, multirun=not inspect_only)
+        overrides = [a for a in args if not a.startswith("-") and (not inspect_only or "=" in a)]
+        if inspect_only and is_sweep(overrides) and not _MULTIRUN & set(args):
+            raise UsageError("a sweep (a,b or a..b) makes several configs, but --cfg / --info / --help show "
+                             "one config: give a single value")
+        if not inspect_only:
+            from .callbacks import resume_finished
+            from .console import slow_step
+
+            check_backend(overrides)
+            if resume_finished(overrides):   # a finished sweep run again: nothing to validate or launch
+                return
+
+            with slow_step("validating the configs") as step:   # a long sweep's check takes seconds
+                sweeps_itself = check_overrides(overrides)
+                step.done = "configs valid"
+            if (sweeps_itself or is_sweep(overrides)) and not _MULTIRUN & set(args):
+                args.insert(0, "--multirun")  # a comma list, or an experiment that sweeps (compare)
+            from .preflight import claim
+
+            extra, lock = claim(overrides, bool(_MULTIRUN & set(args)), yes)
+            args += extra
+            _HELD.append(lock)
+            from puma_bench.core.lifecycle import mark_parent
+
+            mark_parent()   # workers of this call exit if this process dies (puma_bench.core.lifecycle)
+    except (UsageError, ConfigError, HydraException, OmegaConfBaseException) as err:
+        # ours name the key; Hydra's name the unknown group option / key or the parse error
+        print(f"puma_bench: error: {' '.join(str(err).split())}", file=sys.stderr)
+        raise SystemExit(2) from None
+    if not inspect_only:
+        from puma_bench.tracking.rerun_tracker import disable_analytics
+
+        disable_analytics()   # rerun 0.41 reads ~/.config/rerun/analytics.json; only once the call is valid
+    if _MULTIRUN & set(args):  # argparse takes no flag between overrides: put it first
+        args = ["--multirun"] + [a for a in args if a not in _MULTIRUN]
+    sys.argv = [sys.argv[0]] + args
+    from .study import register_sweeper
+
+    register_sweeper()   # hydra/sweeper=puma_bench, the default (puma_bench.app.study)
+    try:
+        _app()
+    finally:
+        # a sweep that Hydra ended early (a job failed: no on_multirun_end) still ends with its job table
+        from .callbacks import print_pending_table
+
+        print_pending_table()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,74 @@
+"""Validation of a composed run config: one clear line naming the key and the allowed values.
+
+Every value is checked against its group's schema in :mod:`puma_bench.core.settings` (one mechanism: the
+rules and their messages live there); what only a module can know (the robot's joint count, whether
+a back end runs an algorithm) is checked by that module, called from :func:`validate` before
+anything runs, writes or compiles.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any, Mapping
+
+from puma_bench.core.settings import RUN, STUDY, SEED_MAX, ConfigError, check, unknown_key_error  # noqa: F401 (re-exported)
+
+
+@functools.cache
+def known_keys() -> frozenset[str]:
+    """Top-level keys a run config may hold: conf/config.yaml's, its groups', the experiments'."""
+    import yaml
+
+    from puma_bench.core.paths import conf_dir
+
+    root = conf_dir()
+    keys = {p.name for p in root.iterdir() if p.is_dir() and not p.name.startswith("_")}
+    for f in [root / "config.yaml", *sorted((root / "experiment").glob("*.yaml"))]:
+        keys |= set(yaml.safe_load(f.read_text()) or {})
+    return frozenset(keys - {"defaults"})
+
+
+def check_keys(cfg: Mapping[str, Any]) -> None:
+    """ConfigError for a top-level key nothing reads (added with ``+``), with a "did you mean"."""
+    known = known_keys()
+    for key in cfg:
+        if key not in known and key != "hydra":
+            raise unknown_key_error(key, known, how=" (added with +)")
+
+
+def validate(cfg: Mapping[str, Any]) -> None:
+    """Raise ConfigError for the first bad value of a resolved run config. Nothing is run, written or
+    compiled: the scenario is loaded as data, the back end only checks its settings."""
+    from puma_bench.optimise.backends import BACKENDS, get_backend     # here, not at import: `import puma_bench.app.config` stays cheap
+    from puma_bench.problem.interfaces import RunSpec
+    from puma_bench.optimise.operators import resolve_config
+    from puma_bench.problem.problem import batch_problem
+    from puma_bench.model.scenario import load_scenario
+    from puma_bench.core.settings import TRACKING
+
+    check_keys(cfg)
+    check({k: cfg[k] for k in RUN if k in cfg}, RUN, "")
+    if cfg.get("study") is not None:
+        check(cfg["study"], STUDY, "study")
+    tracking = TRACKING(cfg["tracking"], "tracking")
+    if tracking["enabled"] and tracking["name"] != "rerun":
+        raise ConfigError(f"tracking.enabled: true needs a tracker that records (tracking=rerun); "
+                          f"tracking={tracking['name']} records nothing")
+    backend = cfg["backend"]["name"]
+    if backend not in BACKENDS:
+        raise ConfigError(f"backend.name must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    try:
+        scenario = load_scenario(cfg["scenario"], robot=cfg["robot"])
+        resolve_config(cfg["operators"], scenario.n_var)
+        problem = batch_problem(scenario, evaluator=cfg["evaluator"])
+        spec = RunSpec(algorithm=cfg["algorithm"], operators=cfg["operators"], pop_size=cfg["pop_size"],
+                       n_gen=cfg["n_gen"], seed=cfg["seed"], options=cfg["backend"])
+        get_backend(backend).check(problem, spec)
+        if tracking["enabled"]:   # the scatter's objectives against the robot's joints
+            from puma_bench.tracking.rerun_tracker import check_settings
+
+            check_settings(tracking, n_obj=scenario.n_joints)
+    except ConfigError:
+        raise
+    except ValueError as err:
+        raise ConfigError(str(err)) from None

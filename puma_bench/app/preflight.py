@@ -1,0 +1,131 @@
+"""What a call will write, checked before Hydra creates anything: its folder (new, or its own
+resumable output: :mod:`puma_bench.app.folders`), the sweep's size and the launcher options we pass.
+
+:func:`claim` returns the overrides that pin the folder it created (a time-stamped name is created
+exclusively, so two calls in the same second get two folders) and, for a sweep, the held folder lock.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
+
+from .config import ConfigError
+from .folders import FolderError, FolderLock, check_target, create_unique
+from puma_bench.core.paths import load_group
+from puma_bench.run.results import remove_stale_tmp
+
+
+def _n_values(override) -> int:
+    """How many values a sweep override takes, without expanding a range (O(1))."""
+    from hydra.core.override_parser.types import ChoiceSweep, RangeSweep
+
+    value = override.value()
+    if isinstance(value, RangeSweep):
+        start, stop, step = value.start, value.stop, value.step
+        return max(0, math.ceil((stop - start) / step)) if step else 0
+    if isinstance(value, ChoiceSweep):
+        return len(value.list)
+    return sum(1 for _ in override.sweep_string_iterator())
+
+
+def count_jobs(overrides: list[str], params: dict | None) -> int:
+    """Jobs of the sweep: the product of the swept values (the call's and the experiment's own
+    ``hydra.sweeper.params``, the call's winning for the same key)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parser = OverridesParser.create()
+    sizes = {o.get_key_element(): _n_values(o) for o in parser.parse_overrides(overrides) if o.is_sweep_override()}
+    for key, value in (params or {}).items():
+        if key not in sizes:
+            sizes[key] = _n_values(parser.parse_overrides([f"{key}={value}"])[0])
+    return math.prod(sizes.values()) if sizes else 1
+
+
+def _first(override) -> str:
+    """A sweep's first value, without expanding a range (Hydra's iterator builds the whole list)."""
+    from hydra.core.override_parser.types import RangeSweep
+
+    value = override.value()
+    if isinstance(value, RangeSweep) and not value.shuffle:
+        return str(value.start)
+    return next(iter(override.sweep_string_iterator()))
+
+
+def _base(overrides: list[str]):
+    """The composed config (with Hydra's) of the call's fixed values and each sweep's first value."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from puma_bench.core.paths import conf_dir
+
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    base = [o.input_line for o in parsed if not o.is_sweep_override()]
+    base += [f"{o.get_key_element()}={_first(o)}" for o in parsed if o.is_sweep_override()]
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        return compose("config", overrides=base, return_hydra_config=True)
+
+
+def _quote(path: Path) -> str:
+    return "'" + str(path).replace("\\", "\\\\").replace("'", "\\'") + "'"
+
+
+def check_launcher(hydra_cfg: Any) -> None:
+    """The launcher options we pass: the app's n_jobs is auto or >= 1; joblib's a non-zero integer (-1: every core)."""
+    launcher = hydra_cfg.get("launcher") or {}
+    if str(launcher.get("_target_", "")).endswith("PoolLauncher"):
+        n = launcher.get("n_jobs")
+        if n != "auto" and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
+            raise ConfigError(f"hydra.launcher.n_jobs must be 'auto' (one per core) or an integer >= 1, got {n!r}")
+    if "joblib" in str(launcher.get("_target_", "")):
+        n = launcher.get("n_jobs")
+        if isinstance(n, bool) or not isinstance(n, int) or n == 0:
+            raise ConfigError(f"hydra.launcher.n_jobs must be a non-zero integer (k workers, or -1 for every core), "
+                              f"got {n!r}")
+
+
+def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], FolderLock | None]:
+    """Check and claim the call's output folder (see the module doc); FolderError / ConfigError
+    otherwise. Returns (extra overrides to pass to Hydra, the sweep's held lock or None)."""
+    cfg = _base(overrides)
+    hydra_cfg = cfg.hydra
+    outputs = (hydra_cfg.get("callbacks") or {}).get("sweep_outputs")
+    if outputs is not None:   # the report's question: Hydra builds the callbacks for a single run too
+        from .callbacks import report_question
+
+        question = report_question(outputs.get("compare"), outputs.get("baseline"))
+        if str(outputs.get("_target_", "")).endswith("StudyOutputs"):
+            from .study import study_question
+
+            study_question(question)
+    if multirun:
+        check_launcher(hydra_cfg)
+        n = count_jobs(overrides, OmegaConf.to_container(hydra_cfg.sweeper, resolve=False).get("params"))
+        limit = int(cfg["max_jobs"])   # checked (settings.RUN) before this runs
+        if n > limit and not yes:
+            raise ConfigError(f"the sweep has {n} jobs, more than max_jobs={limit}: add --yes to run it, "
+                              f"or raise max_jobs")
+    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    section = hydra_cfg.sweep if multirun else hydra_cfg.run
+    raw = str(OmegaConf.to_container(section, resolve=False)["dir"])
+    folder = Path(str(section.dir))
+    extra: list[str] = []
+    # the recording a run folder of ours may hold: tracking=none has no file, the rerun tracker's name then
+    recording = str(cfg.tracking.get("file") or load_group("tracking", "rerun")["file"])
+    if "${now:" in raw:
+        # a time-stamped name: created exclusively; a call in the same second takes the next free name
+        folder = create_unique(folder)
+        extra.append(f"{key}={_quote(folder)}")
+    else:
+        check_target(folder, "sweep" if multirun else "run", key, recording)
+    if not multirun:
+        return extra, None
+    lock = FolderLock(folder, "sweep").acquire()
+    remove_stale_tmp(folder)
+    return extra, lock
+
+
+__all__ = ["FolderError", "claim", "count_jobs", "check_launcher"]

@@ -1,0 +1,280 @@
+"""The study (``python -m puma_bench experiment=study``): a union of sweeps, one report.
+
+* :class:`StudySweeper` -- Hydra's basic sweeper over the union of several Cartesian products
+  (``hydra.sweeper.arms``, see ``conf/hydra/sweeper/puma_bench.yaml``): the operator-family grid, the
+  other algorithms at the default cell, random search, the suite arms. Jobs keep one order, and the
+  study's sub-folders are named by their overrides, so a re-run into the same folder resumes.
+* :class:`StudyOutputs` -- the multirun callback: the study report with the problem's validity check,
+  the fixed-point baselines (best uniform gain vector, the paper's Table 1) and the power statement
+  in its first section.
+* :func:`fixed_baselines` -- those fixed gain vectors' objectives, once per problem.
+"""
+
+from __future__ import annotations
+
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.core.plugins import Plugins
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig, OmegaConf
+
+from puma_bench.core.settings import STUDY, ConfigError, check
+
+
+def _key(item: str) -> str:
+    return item.split("=", 1)[0].lstrip("+~")
+
+
+def arm_overrides(arm: Mapping[str, Any], arguments: list[str]) -> list[str]:
+    """The arm's ``key=sweep`` items, minus the keys the command line sets, then the command line."""
+    given = {_key(a) for a in arguments}
+    return [f"{k}={v}" for k, v in arm.items() if k not in given] + list(arguments)
+
+
+def study_jobs(params: Mapping[str, Any] | None, arms: Mapping[str, Mapping[str, Any]], arguments: list[str],
+               parser: OverridesParser) -> list[list[str]]:
+    """Every job's overrides: for each arm in order, the product of params, the arm and the command
+    line (the command line wins over both); a job listed by two arms runs once."""
+    seen, jobs = set(), []
+    base = [f"{k}={v}" for k, v in (params or {}).items()]
+    for name, arm in arms.items():
+        if not arm:          # an arm set to null (e.g. by study_smoke) is switched off
+            continue
+        items = arm_overrides(arm, arguments)
+        given = {_key(a) for a in items}
+        conf = [b for b in base if _key(b) not in given] + items
+        for batch in BasicSweeper.split_arguments(parser.parse_overrides(conf), None):
+            for job in batch:
+                sig = tuple(sorted(job))
+                if sig not in seen:
+                    seen.add(sig)
+                    jobs.append(job)
+    return jobs
+
+
+class StudySweeper(BasicSweeper):
+    """The app's sweeper: Hydra's BasicSweeper, each config class composed once
+    (:mod:`puma_bench.app.compose_cache`), whose job list is the union of ``arms`` when they are given
+    (see :func:`study_jobs`)."""
+
+    def __init__(self, max_batch_size: int | None = None, params: dict | None = None, arms: dict | None = None):
+        super().__init__(max_batch_size=max_batch_size, params=params)
+        self.arms = dict(arms or {})
+
+    def setup(self, *, hydra_context: Any, task_function: Any, config: DictConfig) -> None:
+        from .compose_cache import install
+
+        install(hydra_context)   # one compose per config class, not per job (puma_bench.app.compose_cache)
+        super().setup(hydra_context=hydra_context, task_function=task_function, config=config)
+
+    def sweep(self, arguments: list[str]) -> Any:
+        if not self.arms:
+            return super().sweep(arguments)
+        parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
+        jobs = study_jobs(self.params, self.arms, list(arguments), parser)
+        n = self.max_batch_size or len(jobs)
+        self.overrides = [jobs[i:i + n] for i in range(0, len(jobs), n)]
+        sweep_dir = Path(self.config.hydra.sweep.dir)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+        returns, start = [], 0
+        while not self.is_done():
+            batch = self.get_job_batch()
+            results = self.launcher.launch(batch, initial_job_idx=start)
+            for r in results:
+                _ = r.return_value       # raise if a job failed, as the basic sweeper does
+            start += len(batch)
+            returns.append(results)
+        return returns
+
+
+def fixed_baselines(robot: str, scenario: str, n_uniform: int | None = None) -> dict[str, np.ndarray]:
+    """{label: (n_obj,) IAE, rad} of the fixed gain vectors compared with every algorithm:
+
+    * the best uniform gain vector: gains lo + s (hi - lo) for s on the grid of conf/validity.yaml
+      (``budget.n_uniform`` points in (0, 1]), the one of highest HV w.r.t. the problem's reference
+      point (as in ``puma_bench.checks.validity``); diverged gains excluded;
+    * the paper's Table 1 gains, when the robot has them (PUMA 560) and they lie in the box."""
+    from puma_bench.indicators.metrics import hypervolume
+    from puma_bench.problem.problem import evaluate, hv_reference, reference_gains
+    from puma_bench.model.scenario import load_scenario
+    from puma_bench.checks.validity import load_settings
+
+    sc = load_scenario(scenario, robot=robot)
+    ref = hv_reference(sc)       # the same "auto" point as the runs (computed once per process)
+    n = int(n_uniform or load_settings()["budget"]["n_uniform"])
+    lo, hi = np.asarray(sc.gain_lower, float), np.asarray(sc.gain_upper, float)
+    U = lo + np.linspace(0.0, 1.0, n + 1)[1:, None] * (hi - lo)
+    F, D = evaluate(U, scenario=sc, return_diverged=True)
+    hv = [hypervolume(f[None], ref) if not d else -1.0 for f, d in zip(F, D)]
+    out = {"best uniform gains": np.asarray(F[int(np.argmax(hv))], float)}
+    try:
+        g = np.asarray(reference_gains("paper_table1", robot=robot), float)
+    except (KeyError, ValueError):
+        g = None
+    if g is not None and g.shape == lo.shape and np.all(g >= lo) and np.all(g <= hi):
+        out["paper Table 1"] = np.asarray(evaluate(g[None], scenario=sc)[0], float)
+    return out
+
+
+def write_study_report(paths, out, cfg: Mapping[str, Any], question: Mapping[str, Any],
+                       command: str | None = None) -> Path:
+    """The study report: ``build_report`` with the validity check, the fixed baselines and the power
+    statement first. ``cfg``: the study's ``study`` block (conf/experiment/study.yaml; its schema:
+    ``settings.STUDY``), whose ``validity`` and ``simulate`` say whether the report runs the validity
+    check and re-simulates the best run; ``question``: what the report compares
+    (:func:`puma_bench.app.callbacks.report_question`: ``compare`` and ``baseline``, whose ``operators``
+    level is the family every other is set against in the grid)."""
+    from puma_bench.report import build_report
+    from puma_bench.report.loading import load_runs
+    from puma_bench.report.power import seeds_for_power
+
+    cfg = check(cfg, STUDY, "study")
+    study_question(question)   # before any work: the grid needs its baseline family
+    validity, simulate = cfg["validity"], cfg["simulate"]
+    runs, _ = load_runs(paths)
+    problems = sorted({(r.robot, r.scenario) for r in runs})
+    pre = []
+    a12, power, alpha, m = cfg["a12"], cfg["power"], cfg["alpha"], cfg["tests"]
+    n_need, pw = seeds_for_power(a12, power, alpha, m=m, n_min=2)
+    seeds = sorted({r.seed for r in runs if r.seed is not None})
+    pre.append("## Design: seeds from a power calculation\n")
+    pre.append(f"Two-sided Wilcoxon rank-sum, Holm over the {m} tests of one question (one indicator, one pair "
+               f"of families, every pop × gen cell), large effect A12 = {a12} (normal shift model), power "
+               f"{power}: the smallest p must pass alpha/m = {alpha / m:.4g}, which needs **n = {n_need} runs per "
+               f"group** (simulated power {pw:.3f}, `puma_bench.report.power.seeds_for_power`); at least 30 "
+               f"(Arcuri & Briand). Seeds present: {len(seeds)} distinct.\n")
+    if seeds and len(seeds) < n_need:
+        from puma_bench.report.power import rank_sum_power
+
+        k = len(seeds)
+        at = rank_sum_power(k, a12, alpha, m=m, rng=np.random.default_rng([0, k]))
+        reach = next((a for a in np.arange(a12, 0.99, 0.01)
+                      if rank_sum_power(k, float(a), alpha, m=m, rng=np.random.default_rng([0, k])) >= power), None)
+        pre.append(f"**With the {k} seeds run here the design is below that target**: the simulated power at "
+                   f"A12 = {a12} is {at:.2f}" + ("" if reach is None else
+                   f"; power {power} is reached from A12 = {reach:.2f} (or {1 - reach:.2f}) on") +
+                   ". A significant result holds as it stands; a non-significant one is weaker evidence, and "
+                   "is never read as 'level' (the equivalence test decides that).\n")
+    notes = {}
+    if validity:
+        from puma_bench.checks.validity import check_validity, validity_section
+
+        for robot, scenario in problems:   # every problem of the report, so that none is read unchecked
+            result = check_validity(robot, scenario)
+            pre.append(validity_section(result, level=2))
+            if not result.passed:
+                notes[f"{scenario} / {robot}"] = (f"this problem **fails the validity check** (section *Validity of the "
+                                                  f"problem: {robot} x {scenario}*): its results are not evidence")
+    fixed = {}
+    for robot, scenario in problems:
+        try:
+            fixed[(scenario, robot)] = fixed_baselines(robot, scenario)
+        except (KeyError, ValueError, FileNotFoundError) as err:
+            pre.append(f"- fixed baselines of {robot} / {scenario} not computed: {err}")
+    command = command or "python -m puma_bench.study " + " ".join(str(p) for p in paths) + f" --out {out}"
+    return build_report(list(paths), out, compare=tuple(question["compare"]), baseline=question["baseline"],
+                        simulate=simulate,
+                        preamble="\n".join(pre), fixed_baselines=fixed, grid=True, problem_notes=notes,
+                        equivalence_margin=cfg["margin"], title="The study",
+                        command=command)
+
+
+def study_question(question: Mapping[str, Any]) -> None:
+    """ConfigError unless the report's question gives the ``operators`` level that every other family is
+    set against in the grid (``hydra.callbacks.sweep_outputs.baseline.operators``)."""
+    if "operators" not in question["baseline"]:
+        raise ConfigError("hydra.callbacks.sweep_outputs.baseline.operators is missing: the study sets every "
+                          "operator family against one (e.g. sbx_pm)")
+
+
+class StudyOutputs(Callback):
+    """After the study's multirun: ``report.md`` in the sweep folder, or ``study.report`` if set.
+    ``compare``, ``baseline``: the report's question, as for every sweep (conf/config.yaml)."""
+
+    def __init__(self, *, compare, baseline) -> None:
+        from .callbacks import report_question
+
+        self.question = report_question(compare, baseline)
+        study_question(self.question)
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        sweep = Path(config.hydra.sweep.dir)
+        block = OmegaConf.to_container(config.get("study") or {}, resolve=True)
+        out = Path(block.get("report") or sweep / "report.md")
+        print(f"report: {write_study_report([sweep], out, block, self.question)}")
+
+
+#: entry-point group of the app's Hydra plugins (pyproject.toml): classes of the ``hydra_plugins``
+#: namespace, which import this package; the package finds them by name and never imports them
+PLUGIN_GROUP = "puma_bench.hydra_plugins"
+# Used only when the entry points are missing (a plain checkout on sys.path, or an install made
+# before they existed), as the back ends' built-ins are (puma_bench.optimise.backends)
+_BUILTIN_PLUGINS = {
+    "sweeper": "hydra_plugins.puma_bench_study:StudySweeper",
+    "launcher": "hydra_plugins.puma_bench_study:PoolLauncher",
+}
+
+
+def register_sweeper() -> None:
+    """Make the app's sweeper and launcher (``hydra/sweeper=puma_bench``, ``hydra/launcher=puma_bench``,
+    the defaults) instantiable: Hydra accepts plugins only from the ``hydra_plugins`` namespace and
+    finds them by scanning it, which misses an editable install. They are loaded from the entry-point
+    group :data:`PLUGIN_GROUP`, so that this package does not import the namespace that imports it."""
+    eps = {ep.name: ep for ep in metadata.entry_points(group=PLUGIN_GROUP)}
+    for name, value in _BUILTIN_PLUGINS.items():
+        eps.setdefault(name, metadata.EntryPoint(name, value, PLUGIN_GROUP))
+    for name in ("sweeper", "launcher"):
+        Plugins.instance().register(eps[name].load())
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m puma_bench.study [SWEEP] [--out FILE]``: rewrite the study report from a finished
+    study folder (its ``multirun.yaml`` gives the study block), without starting or checking a job."""
+    import argparse
+    import sys
+
+    ap = argparse.ArgumentParser(prog="python -m puma_bench.study",
+                                 description="Rewrite the study report from a finished study folder; no run is started.")
+    ap.add_argument("sweep", nargs="?", default="experiments/study", help="the study folder [experiments/study]")
+    ap.add_argument("--out", default=None, help="the report (default: the study's study.report)")
+    ap.add_argument("--baseline", action="append", default=None, metavar="FACTOR=LEVEL",
+                    help="the level every other is set against (default: the study's own, from its multirun.yaml)")
+    a = ap.parse_args(argv)
+    sweep = Path(a.sweep)
+    if not (sweep / "multirun.yaml").is_file():
+        print(f"puma_bench.study: error: {sweep}/multirun.yaml not found: not a study folder "
+              "(run `python -m puma_bench experiment=study` first)", file=sys.stderr)
+        return 2
+    from puma_bench.report.loading import question_of
+    from puma_bench.core.settings import REPORT, parse_levels
+
+    notes: list[str] = []   # said once the report is written: an error stays the only line
+    try:
+        block = check(OmegaConf.to_container(OmegaConf.load(sweep / "multirun.yaml").get("study") or {},
+                                             resolve=False), STUDY, f"{sweep}/multirun.yaml: study")
+        question = question_of(sweep, say=notes.append if a.baseline is None else None)
+        if a.baseline is not None:
+            question = {**question, "baseline": REPORT["baseline"](parse_levels(a.baseline, "--baseline"),
+                                                                   "--baseline")}
+        study_question(question)
+    except ConfigError as err:
+        print(f"puma_bench.study: error: {err}", file=sys.stderr)
+        return 2
+    out = Path(a.out or block["report"] or sweep / "report.md")
+    command = "python -m puma_bench.study " + " ".join([str(sweep), "--out", str(out)]
+                                                        + [f"--baseline {b}" for b in (a.baseline or [])])
+    report = write_study_report([sweep], out, block, question, command=command)
+    for n in notes:
+        print(f"puma_bench.study: note: {n}", file=sys.stderr)
+    print(f"report: {report}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

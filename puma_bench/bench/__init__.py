@@ -1,0 +1,1 @@
+"""``python -m puma_bench.bench``: the command (:mod:`puma_bench.checks.bench`)."""

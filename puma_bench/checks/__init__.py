@@ -1,0 +1,1 @@
+"""Checks of the benchmark itself: the validity science and the speed benchmark."""

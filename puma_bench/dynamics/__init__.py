@@ -1,0 +1,1 @@
+"""Closed-loop simulation: the Pinocchio reference and the numba kernel."""

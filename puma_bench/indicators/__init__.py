@@ -1,0 +1,1 @@
+"""Quality indicators of objective sets: Pareto dominance, hypervolume and the archive."""

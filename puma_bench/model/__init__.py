@@ -1,0 +1,1 @@
+"""The model: robots, reference trajectories, the controller's stability and the scenario."""

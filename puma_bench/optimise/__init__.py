@@ -1,0 +1,1 @@
+"""Optimisers: the variation operators and the MOEA back ends behind one interface."""

@@ -1,0 +1,1 @@
+"""The tuning problem: the run-time interfaces and the batched objective."""

@@ -1,0 +1,201 @@
+"""The tuning problem: 12 PD gains -> six IAE objectives, evaluated in one batch.
+
+:func:`evaluate` (and :func:`simulate` beneath it) is the one evaluation function every back end
+calls, through :func:`batch_problem`; it validates the gains and dispatches to an evaluator
+(``"numba"``, the compiled kernel, or ``"pinocchio"``, the reference path). The pymoo ``Problem``
+is :class:`puma_bench.optimise.backends.pymoo_backend.PymooProblem`, a thin wrapper of the batch problem.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from functools import lru_cache
+
+import numpy as np
+
+from .interfaces import BatchProblem
+from puma_bench.model.robots import robot_data
+from puma_bench.model.scenario import Scenario, load_scenario
+from puma_bench.core.settings import EVALUATORS   # the evaluator names (settings.RUN)
+from puma_bench.dynamics.simulation import SimResult, closed_loop
+
+
+def check_gains(X, scenario: Scenario, allow_out_of_bounds: bool = False) -> np.ndarray:
+    """Validate a batch of gains and return it as a float (N, 2n) array; raise ValueError otherwise."""
+    try:
+        raw = np.asarray(X)
+    except ValueError:   # numpy's own message for a ragged list is about "inhomogeneous shape"
+        raw = np.asarray(X, dtype=object)
+    if raw.dtype.kind not in "iuf":   # bool, complex, strings, ragged/object lists: not gains
+        what = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "strings", "O": "a ragged or mixed sequence"}
+        raise ValueError(f"gains must be a rectangular array of real numbers (N, {scenario.n_var}), "
+                         f"got {what.get(raw.dtype.kind, raw.dtype)}")
+    X = raw.astype(float)
+    if X.ndim == 1:
+        X = X[None, :]
+    n_var = scenario.n_var
+    if X.ndim != 2 or X.shape[1] != n_var or X.shape[0] == 0:
+        raise ValueError(
+            f"gains must have shape (N, {n_var}) = [kp1..kp{n_var // 2}, kd1..kd{n_var // 2}] per row, "
+            f"got {X.shape}"
+        )
+    bad = ~np.isfinite(X)
+    if bad.any():
+        rows = np.flatnonzero(bad.any(1))[:5].tolist()
+        raise ValueError(f"gains must be finite; rows {rows} contain NaN or inf")
+    if allow_out_of_bounds:
+        if (X < 0).any():
+            raise ValueError("gains must be >= 0 (a negative gain is not a PD controller)")
+    else:
+        out = (X < scenario.gain_lower) | (X > scenario.gain_upper)
+        if out.any():
+            rows = np.flatnonzero(out.any(1))[:5].tolist()
+            raise ValueError(
+                f"gains outside the search box {box_text(scenario)} in rows {rows}; pass "
+                "allow_out_of_bounds=True to evaluate them anyway (e.g. the paper's Table 1 in the paper scenario)"
+            )
+    return X
+
+
+def check_threads(num_threads) -> int:
+    """``num_threads`` as an int >= 1 (threads of one evaluation batch); ValueError otherwise."""
+    if isinstance(num_threads, (bool, np.bool_)) or not isinstance(num_threads, (int, np.integer)) or num_threads < 1:
+        raise ValueError(f"num_threads must be an integer >= 1, got {num_threads!r}")
+    return int(num_threads)
+
+
+def box_text(scenario: Scenario) -> str:
+    """The search box in words: ``kp in [0, 2490], kd in [0, 99.9]`` (or ``[0, 100]`` if all gains share it)."""
+    lo, hi, n = scenario.gain_lower, scenario.gain_upper, scenario.n_joints
+    if np.all(lo == lo[0]) and np.all(hi == hi[0]):
+        return f"[{lo[0]:g}, {hi[0]:g}]"
+    if np.all(lo[:n] == lo[0]) and np.all(hi[:n] == hi[0]) and np.all(lo[n:] == lo[n]) and np.all(hi[n:] == hi[n]):
+        return f"kp in [{lo[0]:g}, {hi[0]:g}], kd in [{lo[n]:g}, {hi[n]:g}]"
+    return f"[{', '.join(f'{a:g}..{b:g}' for a, b in zip(lo, hi))}]"
+
+
+@lru_cache(maxsize=32)
+def _named_scenario(name: str, robot: str) -> Scenario:
+    # a Scenario is a frozen dataclass and the simulators only read it: loading it (two Pinocchio models,
+    # the stability box, the inertia ratio along the trajectory, ~8 ms) once per (name, robot) is enough;
+    # its arrays are made read-only so that a caller writing into the shared object fails loudly
+    sc = load_scenario(name, robot=robot)
+    for value in vars(sc).values():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    return sc
+
+
+def _scenario(scenario, robot) -> Scenario:
+    """The scenario as :func:`load_scenario` gives it; a scenario *name* with a robot *name* from a cache."""
+    if isinstance(scenario, str) and isinstance(robot, str):
+        return _named_scenario(scenario, robot)
+    return load_scenario(scenario, robot=robot)
+
+
+def simulate(X, scenario="realistic", *, evaluator: str = "numba", record: bool = False,
+             num_threads: int = 1, allow_out_of_bounds: bool = False, robot: str = "puma560") -> SimResult:
+    """Run the closed loop for a batch of gains (validated) and return the full :class:`SimResult`."""
+    sc = _scenario(scenario, robot)
+    check_threads(num_threads)
+    X = check_gains(X, sc, allow_out_of_bounds)
+    if evaluator not in EVALUATORS:
+        raise ValueError(f"unknown evaluator {evaluator!r}; allowed: {', '.join(EVALUATORS)}")
+    if evaluator == "numba" and not record:
+        from puma_bench.dynamics import kernel
+
+        if kernel.supports(sc):
+            return kernel.closed_loop(sc, X, num_threads=num_threads)
+    return closed_loop(sc, X, record=record, num_threads=num_threads)
+
+
+def evaluate(X, scenario="realistic", *, evaluator: str = "numba", return_diverged: bool = False,
+             num_threads: int = 1, allow_out_of_bounds: bool = False, robot: str = "puma560"):
+    """IAE objectives (rad) of a batch of gains.
+
+    Args:
+        X: (N, 12) gains [kp1..kp6 (1/s^2), kd1..kd6 (1/s)], or one gain vector (12,).
+        scenario: a scenario name (``ideal``, ``paper``, ``realistic``), a config mapping or a Scenario.
+        evaluator: ``numba`` (compiled kernel, default) or ``pinocchio`` (reference path).
+        return_diverged: also return the (N,) boolean divergence flags.
+        allow_out_of_bounds: accept gains outside the scenario's search box (still >= 0).
+    Returns:
+        (N, 6) array of IAE_j; diverged individuals get the scenario's finite penalty on every joint.
+    """
+    res = simulate(X, scenario, evaluator=evaluator, num_threads=num_threads,
+                   allow_out_of_bounds=allow_out_of_bounds, robot=robot)
+    return (res.iae, res.diverged) if return_diverged else res.iae
+
+
+def reference_gains(name: str = "paper_table1", robot: str = "puma560") -> np.ndarray:
+    """A named gain vector [kp.., kd..] from the robot file, e.g. the paper's Table 1 hand-tuned gains."""
+    refs = robot_data(robot).get("reference_gains", {})
+    if name not in refs:
+        raise ValueError(f"unknown reference gains {name!r}; allowed: {', '.join(sorted(refs))}")
+    return np.asarray(refs[name]["kp"] + refs[name]["kd"], dtype=float)
+
+
+# The rule behind `hv_reference: auto` (documented in conf/scenario/*.yaml).
+AUTO_REFERENCE = {"n_samples": 1000, "seed": 0, "factor": 1.1, "floor": 1e-6}
+_REFERENCE_CACHE: dict[str, np.ndarray] = {}
+
+
+def hv_reference(scenario: Scenario) -> np.ndarray:
+    """The scenario's hypervolume reference point (n,), rad: its own if it has one, else the ``auto``
+    rule (:func:`derived_reference` with ``AUTO_REFERENCE``), computed once per process per problem."""
+    if scenario.hv_reference is not None:
+        return scenario.hv_reference.copy()
+    key = scenario_digest(scenario)
+    if key not in _REFERENCE_CACHE:
+        _REFERENCE_CACHE[key] = derived_reference(scenario, **AUTO_REFERENCE)
+    return _REFERENCE_CACHE[key].copy()
+
+
+def scenario_digest(sc: Scenario) -> str:
+    """A digest of everything that determines the closed loop's outcome (models by their parameters)."""
+    h = hashlib.sha256()
+    for name, value in sorted(vars(sc).items()):
+        if name in ("controller_model", "plant_model"):
+            parts = [i.toDynamicParameters() for i in value.inertias] + [p.homogeneous for p in value.jointPlacements]
+            parts += [np.asarray(value.armature), np.asarray(value.gravity.linear)]
+            value = [np.asarray(x, dtype=float).tolist() for x in parts]
+        elif name == "reference":
+            value = [value.q_initial.tolist(), value.q_final.tolist(), value.duration]
+        elif name == "friction" and value is not None:
+            value = [np.asarray(x).tolist() for x in vars(value).values()]
+        elif isinstance(value, np.ndarray):
+            value = value.tolist()
+        h.update(f"{name}={value!r};".encode())
+    return h.hexdigest()
+
+
+def derived_reference(sc: Scenario, n_samples: int, seed: int, factor: float, floor: float) -> np.ndarray:
+    """Hypervolume reference point of a scenario, rad: ``factor`` x the per-joint maximum IAE over the
+    non-diverged of ``n_samples`` gain vectors uniform in the search box (``default_rng(seed)``),
+    rounded up to 3 significant digits, and at least ``floor`` (objectives that stay below it, like
+    IAE_4 and IAE_6 in the paper scenario, are numerical noise)."""
+    X = np.random.default_rng(seed).uniform(sc.gain_lower, sc.gain_upper, (n_samples, sc.n_var))
+    res = simulate(X, sc)
+    if res.diverged.all():
+        raise ValueError(f"scenario.hv_reference: auto needs non-diverged samples, but all {n_samples} random gain "
+                         f"vectors diverged on scenario {sc.name!r} / robot {sc.robot!r}; give a list of "
+                         f"{sc.n_joints} numbers instead")
+    worst = factor * res.iae[~res.diverged].max(0)
+    digits = 2 - np.floor(np.log10(np.maximum(worst, floor)))
+    ref = np.ceil(worst * 10.0**digits) / 10.0**digits
+    return np.maximum(ref, floor)
+
+
+def batch_problem(scenario="realistic", *, evaluator: str = "numba", num_threads: int = 1,
+                  robot: str = "puma560") -> BatchProblem:
+    """The tuning problem as back ends see it: batched evaluate, bounds, n_obj (no MOEA library here)."""
+    sc = _scenario(scenario, robot)
+    check_threads(num_threads)
+    if evaluator not in EVALUATORS:
+        raise ValueError(f"unknown evaluator {evaluator!r}; allowed: {', '.join(EVALUATORS)}")
+
+    def batch_evaluate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        res = simulate(X, sc, evaluator=evaluator, num_threads=num_threads)
+        return res.iae, res.diverged
+
+    return BatchProblem(evaluate=batch_evaluate, xl=sc.gain_lower.copy(), xu=sc.gain_upper.copy(), n_obj=sc.n_joints)

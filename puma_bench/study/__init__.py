@@ -1,0 +1,1 @@
+"""``python -m puma_bench.study``: the command (:mod:`puma_bench.app.study`)."""

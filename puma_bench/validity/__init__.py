@@ -1,0 +1,1 @@
+"""``python -m puma_bench.validity``: the command (:mod:`puma_bench.checks.validity`)."""

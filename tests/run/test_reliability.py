@@ -1,0 +1,415 @@
+"""Issue 15, every case as a test: never lose or mix a user's data (real processes, files, signals).
+
+1 a run deletes nothing it did not write; 2 one folder per run, one sweep per folder (OS lock);
+3 complete means verified (sizes + SHA-256, tables against the schema) in resume, report and merge;
+4 a full disk leaves no partial file under a final name; 5 every value checked up front;
+6 no orphan workers after kill -9 of the parent; 7 the API's gains and thread checks.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from puma_bench.run import results
+from puma_bench.run.results import read_summary, run_status
+
+SMOKE = ["experiment=smoke"]
+
+
+def app(args, cwd, timeout=300, **kw):
+    return subprocess.run([sys.executable, "-m", "puma_bench", *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=cwd, **kw)
+
+
+def one_error_line(proc, code=2):
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == code, proc.stderr[-3000:]
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr[-3000:]
+    return lines[0]
+
+
+def tree(path: Path) -> dict[str, str]:
+    """Every file below ``path`` with its SHA-256 (what must stay unchanged)."""
+    return {str(p.relative_to(path)): results.file_record(p)["sha256"] for p in sorted(path.rglob("*")) if p.is_file()}
+
+
+def dead_pid() -> int:
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def runs_below(path: Path) -> list[Path]:
+    return sorted(p.parent for p in path.rglob("summary.json"))
+
+
+# --------------------------------------------------------------------------- 1 user's files
+
+
+def test_1_run_refuses_a_folder_with_user_files_and_deletes_nothing(tmp_path):
+    p = tmp_path / "p"
+    p.mkdir()
+    (p / ".env").write_text("s\n")
+    (p / "demo.rrd").write_text("x\n")
+    before = tree(p)
+    line = one_error_line(app([*SMOKE, "hydra.run.dir=."], p))
+    assert "hydra.run.dir=." in line and ".env" in line and "demo.rrd" in line
+    assert tree(p) == before and sorted(x.name for x in p.iterdir()) == [".env", "demo.rrd"]   # not even .hydra
+
+
+def test_1_a_run_removes_only_its_own_dead_temporaries(tmp_path):
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        keep = [".env", "demo.rrd", "x.tmp", ".history.parquet.123.tmp", f".a.{live.pid}.0123456789ab.puma_bench.tmp"]
+        for name in keep:
+            (tmp_path / name).write_text("mine\n")
+        stale = tmp_path / f".run.rrd.{dead_pid()}.0123456789ab.puma_bench.tmp"
+        stale.write_text("left by a killed run\n")
+        results.clear_partial(tmp_path)
+        assert sorted(x.name for x in tmp_path.iterdir()) == sorted(keep)
+    finally:
+        live.kill()
+        live.wait()
+
+
+# --------------------------------------------------------------------------- 2 shared folders
+
+
+def test_2_two_runs_started_together_get_two_consistent_folders(tmp_path):
+    procs = [subprocess.Popen([sys.executable, "-m", "puma_bench", *SMOKE, f"seed={s}", "output_root=out",
+                               "print_every=0"],
+                              cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for s in (1, 2)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1][-2000:] for o in outs]
+    runs = runs_below(tmp_path / "out")
+    assert len(runs) == 2 and runs[0] != runs[1]
+    for run in runs:
+        overrides = (run / ".hydra" / "overrides.yaml").read_text()
+        seed = read_summary(run)["seed"]
+        assert f"seed={seed}" in overrides and run_status(run) == ("complete", "")
+        assert pd.read_parquet(run / "history.parquet")["generation"].tolist() == [0, 1, 2, 3]
+
+
+def test_2_second_sweep_on_a_locked_folder_exits_2_naming_the_holder(tmp_path):
+    sweep = tmp_path / "sw"
+    first = subprocess.Popen([sys.executable, "-m", "puma_bench", *SMOKE, "tracking=none", "seed=0..1", "n_gen=200",
+                              f"hydra.sweep.dir={sweep}"], cwd=tmp_path, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 120
+        while not ((sweep / ".puma_bench.lock").is_file() and (sweep / ".puma_bench.lock").read_text()):
+            assert first.poll() is None and time.time() < deadline, first.stderr.read() if first.poll() else "slow"
+            time.sleep(0.2)
+        second = app([*SMOKE, "tracking=none", "seed=0..1", f"hydra.sweep.dir={sweep}"], tmp_path)
+        line = one_error_line(second)
+        assert f"pid {first.pid}" in line and "in use by another sweep" in line
+    finally:
+        first.kill()
+        first.wait()
+    assert first.returncode == -signal.SIGKILL
+
+
+# --------------------------------------------------------------------------- 3 verified results
+
+
+@pytest.fixture(scope="module")
+def finished_sweep(tmp_path_factory):
+    """A finished 4-job sweep (with recordings) and a pristine copy of it."""
+    base = tmp_path_factory.mktemp("sweep")
+    sweep = base / "sw"
+    proc = app([*SMOKE, "seed=0..3", "print_every=0", f"hydra.sweep.dir={sweep}"], base, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    pristine = base / "pristine"
+    shutil.copytree(sweep, pristine)
+    return sweep, pristine
+
+
+def _damage(sweep: Path) -> dict[str, Path]:
+    jobs = {read_summary(r)["seed"]: r for r in runs_below(sweep)}
+    h = jobs[0] / "history.parquet"
+    h.write_bytes(h.read_bytes()[: h.stat().st_size // 2])               # truncated
+    (jobs[1] / "population.parquet").write_bytes(b"")                     # emptied
+    r = jobs[2] / "run.rrd"
+    r.write_bytes(r.read_bytes()[: r.stat().st_size - 200])               # cut (no footer)
+    a = pd.read_parquet(jobs[3] / "archive.parquet")
+    a.loc[0, "iae2"] = -5.0                                               # a well-formed file holding a lie
+    a.to_parquet(jobs[3] / "archive.parquet", index=False)
+    return {"history": jobs[0], "population": jobs[1], "rrd": jobs[2], "archive": jobs[3]}
+
+
+def test_3_summary_records_sizes_and_checksums(finished_sweep):
+    sweep, _ = finished_sweep
+    for run in runs_below(sweep):
+        files = json.loads((run / "summary.json").read_text())["files"]
+        assert sorted(files) == ["archive.parquet", "history.parquet", "population.parquet", "run.rrd"]
+        for name, rec in files.items():
+            assert rec == results.file_record(run / name)
+        assert run_status(run) == ("complete", "")
+
+
+def test_3_damaged_runs_are_corrupt_refused_by_merge_listed_by_report_recomputed_by_resume(finished_sweep, tmp_path):
+    src, pristine = finished_sweep
+    sweep = tmp_path / "sw"
+    shutil.copytree(pristine, sweep)
+    bad = _damage(sweep)
+    for what, run in bad.items():
+        status, reason = run_status(run)
+        assert status == "corrupt", (what, reason)
+        assert reason and read_summary(run) is None
+    assert "run.rrd" in run_status(bad["rrd"])[1] and "history.parquet" in run_status(bad["history"])[1]
+
+    merge = subprocess.run([sys.executable, "-m", "puma_bench.tracking.merge", str(sweep)], capture_output=True,
+                           text=True, timeout=300)
+    assert merge.returncode != 0 and "corrupt" in merge.stderr and bad["rrd"].name in merge.stderr, merge.stderr
+    assert not (sweep / "sweep.rrd").exists() or (sweep / "sweep.rrd").read_bytes() == (pristine / "sweep.rrd").read_bytes()
+
+    out = tmp_path / "r.md"
+    rep = subprocess.run([sys.executable, "-m", "puma_bench.report", str(sweep), "--out", str(out), "--no-simulate"],
+                         capture_output=True, text=True, timeout=600)
+    assert rep.returncode == 0, rep.stderr[-3000:]
+    text = out.read_text()
+    for run in bad.values():
+        assert f"`{run}`" in text
+    assert text.count("corrupt: ") >= 4
+
+    resumed = app([*SMOKE, "seed=0..3", "print_every=0", f"hydra.sweep.dir={sweep}"], tmp_path, timeout=900)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert resumed.stdout.count("skipping") == 0 or all(str(r) not in l for r in bad.values()
+                                                      for l in resumed.stdout.splitlines() if "skipping" in l)
+    for run in bad.values():
+        assert run_status(run) == ("complete", ""), run
+        twin = pristine / run.name
+        for table in results.TABLES:   # the recomputed run has the same bits as the untouched one
+            pd.testing.assert_frame_equal(*(pd.read_parquet(d / table).drop(columns=["wall_time", "eval_time"],
+                                                                             errors="ignore") for d in (run, twin)))
+
+
+# --------------------------------------------------------------------------- 4 disk full
+
+
+def _tmpfs(path: Path, size: str) -> bool:
+    path.mkdir()
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        return False
+    return subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+                          capture_output=True).returncode == 0
+
+
+def test_4_full_disk_leaves_no_partial_file_and_says_why_in_one_line(tmp_path):
+    disk = tmp_path / "disk"
+    if not _tmpfs(disk, "3m"):
+        pytest.skip("cannot mount a tmpfs here (needs root and mount -t tmpfs); the fault is the real ENOSPC")
+    try:
+        sums, failed = {}, None
+        for seed in range(12):
+            proc = app([*SMOKE, f"seed={seed}", f"output_root={disk}", "print_every=0"], tmp_path)
+            if proc.returncode != 0:
+                failed = proc
+                break
+            sums = {r: tree(r) for r in runs_below(disk)}
+        assert failed is not None, "3 MB never filled up"
+        # ours is one line; rerun's own (Rust) logger may add its ERROR/WARN lines about the same write
+        ours = [x for x in failed.stderr.splitlines() if "re_" not in x and "rerun" not in x.lower()]
+        assert ours == [f"puma_bench: error: No space left on device: {ours[0].rsplit(': ', 1)[-1]}"], failed.stderr
+        assert "Traceback" not in failed.stderr and failed.returncode == 1
+        for run, files in sums.items():          # earlier runs intact, bit for bit
+            assert tree(run) == files and run_status(run) == ("complete", "")
+        new = [d for d in (disk / "smoke").iterdir() if d not in sums]
+        assert len(new) == 1
+        status, _ = run_status(new[0])
+        assert status in ("failed", "incomplete")
+        for name in (*results.TABLES, "run.rrd", "summary.json"):   # anything under a final name is whole
+            f = new[0] / name
+            if f.exists() and name.endswith(".parquet"):
+                pd.read_parquet(f)
+            if f.exists() and name == "run.rrd":
+                from puma_bench.tracking.rerun_tracker import verify_recording
+
+                verify_recording(f)
+        assert not [f for f in new[0].iterdir() if f.name.endswith(results.TMP_SUFFIX)]
+    finally:
+        subprocess.run(["umount", str(disk)], capture_output=True)
+
+
+# --------------------------------------------------------------------------- 5 values up front
+
+
+BAD = {
+    "empty output_root": (["output_root="], "output_root"),
+    "escaping experiment_name": (["experiment_name=../../escape"], "experiment_name"),
+    "scatter objective 99": (["tracking.scatter_objectives=[1,2,99]"], "tracking.scatter_objectives"),
+    "tracking.file outside": (["tracking.file=../x.rrd"], "tracking.file"),
+    "typo added with +": (["+pop_sise=10"], "did you mean pop_size"),
+    "seed above 2^32-1": (["seed=99999999999999999999"], "seed must be an integer in [0, 4294967295]"),
+    "seed range past 2^32-1": (["seed=4294967290..4294967296"], "seed must be an integer in [0, 4294967295]"),
+    "a million seeds without --yes": (["seed=0..1000000"], "1000001 jobs"),
+    "n_jobs=0": (["seed=0..1", "hydra/launcher=joblib", "hydra.launcher.n_jobs=0"], "hydra.launcher.n_jobs"),
+    "app launcher n_jobs=0": (["seed=0..1", "hydra.launcher.n_jobs=0"], "hydra.launcher.n_jobs must be 'auto'"),
+    "report compares nothing": (["seed=0..1", "hydra.callbacks.sweep_outputs.compare=[]"],
+                                "hydra.callbacks.sweep_outputs.compare must be a non-empty list of distinct names"),
+    "report factor typo, one run": (["hydra.callbacks.sweep_outputs.compare=[operatrs]"],
+                                    "compare must be a non-empty list of distinct names out of backend, algorithm, "
+                                    "operators, pop_size, n_gen, got ['operatrs']"),
+    "enabled tracker that records nothing": (["tracking=none", "tracking.enabled=true"],
+                                             "tracking.enabled: true needs a tracker that records (tracking=rerun)"),
+    "scenario key typo": (["+scenario.plant.paylod=1"], "unknown key 'scenario.plant.paylod': nothing reads it; did you mean payload?"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_5_bad_value_one_line_exit_2_nothing_written(case, tmp_path):
+    args, expect = BAD[case]
+    proc = app([*SMOKE, "output_root=out", *args] if args[0] != "output_root=" else [*SMOKE, *args], tmp_path,
+               timeout=120)
+    line = one_error_line(proc)
+    assert expect in line, line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_5_a_study_without_a_baseline_family_is_refused_before_any_job(tmp_path):
+    # (a mapping override merges into conf/config.yaml's: the family is deleted instead)
+    proc = app(["experiment=study_smoke", "output_root=out", "~hydra.callbacks.sweep_outputs.baseline.operators"],
+               tmp_path, timeout=120)
+    assert "hydra.callbacks.sweep_outputs.baseline.operators is missing" in one_error_line(proc)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_5_sweep_dir_that_is_a_file_and_report_paths(tmp_path):
+    f = tmp_path / "afile"
+    f.write_text("mine\n")
+    line = one_error_line(app([*SMOKE, "seed=0..1", f"hydra.sweep.dir={f}"], tmp_path, timeout=120))
+    assert "hydra.sweep.dir" in line and "is a file" in line and f.read_text() == "mine\n"
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    rep = subprocess.run([sys.executable, "-m", "puma_bench.report", str(empty)], capture_output=True, text=True)
+    assert "no run folders" in one_error_line(rep) and list(empty.iterdir()) == []
+
+
+def test_5_report_out_under_a_file(finished_sweep, tmp_path):
+    sweep, _ = finished_sweep
+    f = tmp_path / "afile"
+    f.write_text("mine\n")
+    rep = subprocess.run([sys.executable, "-m", "puma_bench.report", str(sweep), "--out", str(f / "r.md")],
+                         capture_output=True, text=True)
+    assert "--out" in one_error_line(rep) and f.read_text() == "mine\n"
+
+
+# --------------------------------------------------------------------------- 6 orphans
+
+
+def _descendants(pid: int) -> set[int]:
+    kids: dict[int, list[int]] = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            kids.setdefault(ppid, []).append(int(d.name))
+    out, todo = set(), [pid]
+    while todo:
+        for k in kids.get(todo.pop(), []):
+            out.add(k)
+            todo.append(k)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _kill_9_leaves_none_alive(parent: subprocess.Popen, pids: set[int], wait: float = 10.0) -> bool:
+    """SIGKILL ``parent``; True once none of ``pids`` is alive (within ``wait`` s), False otherwise."""
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.time() + wait
+    while time.time() < deadline and any(_alive(p) for p in pids):
+        time.sleep(0.25)
+    return not [p for p in pids if _alive(p)]
+
+
+@pytest.mark.parametrize("launcher", [["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], []],
+                         ids=["joblib", "as typed"])
+def test_6_kill_9_of_a_sweep_leaves_no_worker(tmp_path, launcher):
+    sweep = tmp_path / "sw"
+    parent = subprocess.Popen([sys.executable, "-m", "puma_bench", *SMOKE, "tracking=none", "seed=0..1", "n_gen=400",
+                               *launcher, f"hydra.sweep.dir={sweep}"],
+                              cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 180
+    seen: set[int] = set()
+    while time.time() < deadline and not list(sweep.glob("*/.hydra")):   # a worker is running a job
+        seen |= _descendants(parent.pid)
+        time.sleep(0.2)
+    time.sleep(1.0)
+    seen |= _descendants(parent.pid)
+    assert seen, "no worker started"
+    assert _kill_9_leaves_none_alive(parent, seen)
+
+
+def test_6_kill_9_while_a_report_draws_leaves_no_figure_worker(tmp_path):
+    """The report's figure workers (forked by puma_bench.report.figures.drawing) exit when the process that
+    forked them is killed: none may outlive it holding an inherited lock (the sweep folder's)."""
+    code = ("import os, sys, time\n"
+            "from puma_bench.report import figures\n"
+            "with figures.drawing(2) as used:\n"
+            "    print(int(used), flush=True)\n"
+            "    time.sleep(120)\n")
+    parent = subprocess.Popen([sys.executable, "-c", code], cwd=tmp_path, stdout=subprocess.PIPE, text=True)
+    used = parent.stdout.readline().strip()
+    workers = _descendants(parent.pid)
+    assert used == "1" and len(workers) >= 2, (used, workers)   # two workers (and the pool's own helpers)
+    assert _kill_9_leaves_none_alive(parent, workers)
+
+
+def test_6_a_killed_merge_leftover_is_removed_by_the_next_merge(finished_sweep, tmp_path):
+    _, pristine = finished_sweep
+    sweep = tmp_path / "sw"
+    shutil.copytree(pristine, sweep)
+    stale = sweep / f".sweep.rrd.{dead_pid()}.0123456789ab{results.TMP_SUFFIX}"
+    stale.write_bytes(b"half a merge")
+    mine = sweep / "notes.tmp"
+    mine.write_text("mine\n")
+    proc = subprocess.run([sys.executable, "-m", "puma_bench.tracking.merge", str(sweep)], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert not stale.exists() and mine.read_text() == "mine\n"
+
+
+# --------------------------------------------------------------------------- 7 API
+
+
+@pytest.mark.parametrize("gains, what", [
+    ([[1.0] * 12, [1.0] * 11], "ragged"),
+    (["50"] * 12, "strings"),
+    (np.ones(12, dtype=bool), "booleans"),
+    (np.ones(12) + 1j, "complex"),
+])
+def test_7_gains_that_are_not_a_real_matrix(gains, what):
+    from puma_bench.problem.problem import evaluate
+
+    with pytest.raises(ValueError, match=what):
+        evaluate(gains, "realistic", evaluator="pinocchio")
+
+
+@pytest.mark.parametrize("n", [0, -3, True, 1.5])
+def test_7_num_threads_below_one(n):
+    from puma_bench.problem.problem import evaluate, reference_gains
+
+    with pytest.raises(ValueError, match="num_threads must be an integer >= 1"):
+        evaluate(reference_gains(), "paper", num_threads=n, allow_out_of_bounds=True)
