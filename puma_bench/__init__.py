@@ -7,9 +7,9 @@ callable, pymoo ``Problem``, Optuna objective) and a recorder that writes its ru
 
 __version__ = "0.1.0"
 
-from puma_bench.problem.problem import evaluate, reference_gains, simulate  # noqa: E402
 from puma_bench.model.robots import puma560  # noqa: E402
 from puma_bench.model.scenario import load_scenario  # noqa: E402
+from puma_bench.problem.problem import evaluate, reference_gains, simulate  # noqa: E402
 from puma_bench.run.tuning import RunRecorder, TuningProblem, tuning_problem  # noqa: E402
 
 __all__ = ["evaluate", "simulate", "reference_gains", "load_scenario", "puma560", "tuning_problem", "TuningProblem",

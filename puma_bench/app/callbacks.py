@@ -3,7 +3,10 @@ of its jobs."""
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
+import hashlib
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -11,8 +14,12 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from .console import say, shown, slow_step
+from puma_bench.core.paths import conf_dir
 from puma_bench.core.settings import REPORT, check
+from puma_bench.tracking import merge  # noqa: F401
+from puma_bench.tracking.merge import merge_sweep
+
+from .console import say, shown, slow_step
 
 #: the sweep the launching process is running, until its table is printed: (sweep folder, start time)
 _pending: tuple[Path, float] | None = None
@@ -53,25 +60,20 @@ class SweepOutputs(Callback):
         Only when the report is already imported (the app's launcher does that while the jobs run):
         otherwise its import (about 4 s) overlaps the merge instead, and the figures are drawn here.
         Returns the merge's future, or None."""
-        import sys
-
         if report_now and "puma_bench.report" in sys.modules:
             from puma_bench.report import figures
 
             stack.enter_context(figures.drawing(figures.figure_workers()))
         if not merge_now:
             return None
-        # imported here, not in the thread: two threads importing rerun and pandas at once
-        import concurrent.futures
-
-        from puma_bench.tracking import merge  # noqa: F401
-
+        # the merge module is imported at this module's top, not in the thread: two threads importing at once
         pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="merge")
         stack.callback(pool.shutdown, wait=False)
         return pool.submit(_merge, sweep)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         from puma_bench.run import results
+
         from .runs import index_digest
 
         global _pending
@@ -135,8 +137,6 @@ class SweepOutputs(Callback):
 
 def _merge(sweep: Path) -> tuple[Path, float]:
     """The sweep's merged recording (puma_bench.tracking.merge) and the seconds it took."""
-    from puma_bench.tracking.merge import merge_sweep
-
     with slow_step("merging the recordings", after=False) as step:
         merged = merge_sweep(sweep)
     return merged, step.seconds
@@ -144,10 +144,6 @@ def _merge(sweep: Path) -> tuple[Path, float]:
 
 def conf_digest() -> str:
     """SHA-256 of every file of the config root (an edited experiment file changes the jobs' configs)."""
-    import hashlib
-
-    from puma_bench.core.paths import conf_dir
-
     h = hashlib.sha256()
     root = conf_dir()
     for f in sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
@@ -170,6 +166,7 @@ def resume_finished(overrides: list[str]) -> bool:
     if len(given) != 1 or any(o.startswith("hydra/launcher=") for o in overrides):
         return False
     from puma_bench.run import results
+
     from .runs import index_digest
 
     sweep = Path(given[0])

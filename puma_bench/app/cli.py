@@ -10,21 +10,33 @@ and the allowed range, and exits with status 2.
 
 from __future__ import annotations
 
+import itertools
 import re
 import sys
 import traceback
 from pathlib import Path
 
 import hydra
+from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.core.override_parser.types import RangeSweep
 from hydra.errors import HydraException
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from .config import ConfigError
+from puma_bench.core.lifecycle import die_with_parent, mark_parent
 from puma_bench.core.paths import conf_dir, to_plain
-from .searchpath import register as _register_backend_configs
+from puma_bench.core.threads import resolve_num_threads
+from puma_bench.optimise.backends import available_backends
+from puma_bench.tracking.rerun_tracker import RerunTracker, disable_analytics, is_light
 
+from .callbacks import print_pending_table, resume_finished
+from .config import ConfigError, validate
+from .console import job_say, shown, slow_step
+from .searchpath import register as _register_backend_configs
+from .study import arm_overrides, register_sweeper
 
 _RANGE = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<a>-?\d+)\.\.(?P<b>-?\d+)$")
 _RANGEISH = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<value>-?\d*\.\.-?\d*)$")
@@ -64,18 +76,12 @@ def rewrite_ranges(args: list[str], multirun: bool = True) -> list[str]:
 def is_sweep(overrides: list[str]) -> bool:
     """True if an override sweeps (Hydra's parser decides: ``a,b``, ``range()``, ``choice()``, ``glob()``;
     ``[a,b]`` and ``'a,b'`` are single values). Raises Hydra's parse error on a malformed override."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
     return any(o.is_sweep_override() for o in OverridesParser.create().parse_overrides(overrides))
 
 
 def check_backend(overrides: list[str]) -> None:
     """``backend=NAME`` (or a sweep of names) must name an installed back end: one line naming them
     (Hydra's own message would list the config files over several lines)."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    from puma_bench.optimise.backends import available_backends
-
     for o in OverridesParser.create().parse_overrides(overrides):
         if o.get_key_element().lstrip("+~") != "backend" or o.is_delete():
             continue
@@ -90,11 +96,6 @@ def _configs_to_check(overrides: list[str]):
     experiment's own ``hydra.sweeper.params``), Hydra's parser expanding each sweep. Hydra composes
     once per combination of swept config *groups* (``operators=a,b``); the swept values of plain
     keys (``pop_size=20..400``) are set on a copy of that config, so a long sweep costs no composes."""
-    import itertools
-
-    from hydra import compose, initialize_config_dir
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
     parser = OverridesParser.create()
     parsed = parser.parse_overrides(overrides)
     fixed = [o.input_line for o in parsed if not o.is_sweep_override()]
@@ -140,8 +141,6 @@ def _configs_to_check(overrides: list[str]):
 def _sweep_values(override) -> list[str]:
     """The values of a sweep override to validate. A seed range is checked at its two ends only: a
     seed's validity is its range, so ``seed=0..1000000`` costs two checks, not a million (O(1))."""
-    from hydra.core.override_parser.types import RangeSweep
-
     value = override.value()
     if override.get_key_element() == "seed" and isinstance(value, RangeSweep) and value.step == 1 \
             and isinstance(value.start, int) and isinstance(value.stop, int) and value.stop > value.start + 1:
@@ -158,8 +157,6 @@ def _is_group(key: str) -> bool:
 def check_overrides(overrides: list[str]) -> bool:
     """Validate every config the call would run; True if the experiment sweeps by itself
     (``hydra.sweeper.params``), i.e. the call is a multirun even without ``-m``."""
-    from .config import validate
-
     sweeps_itself, arms = False, {}
     for cfg in _configs_to_check(overrides):
         plain = OmegaConf.to_container(cfg, resolve=False)
@@ -169,8 +166,6 @@ def check_overrides(overrides: list[str]) -> bool:
             arms = (hydra_cfg.get("sweeper") or {}).get("arms") or {}
         validate(to_plain(OmegaConf.create(plain)))
     if arms:   # the study sweeper (puma_bench.app.study): every arm's configs too
-        from .study import arm_overrides
-
         for arm in (a for a in arms.values() if a):
             for cfg in _configs_to_check(arm_overrides(arm, overrides)):
                 plain = OmegaConf.to_container(cfg, resolve=False)
@@ -181,7 +176,6 @@ def check_overrides(overrides: list[str]) -> bool:
 
 def _task(cfg: DictConfig) -> float | None:
     from .folders import FolderError, FolderLock
-    from puma_bench.core.lifecycle import die_with_parent
 
     hc = HydraConfig.get()
     if "joblib" in str(hc.launcher.get("_target_", "")):
@@ -199,10 +193,7 @@ def _task(cfg: DictConfig) -> float | None:
 
 
 def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
-    from hydra.types import RunMode
-
     from puma_bench.run import results
-    from .console import job_say, shown
     from puma_bench.run.run import execute
 
     # in a sweep every line of the job says which job it is, [3], whichever launcher interleaves them
@@ -217,8 +208,6 @@ def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
         say(f"recomputing {shown(run_dir)}: its summary.json was made with a different config")
     elif (status := results.run_status(run_dir))[0] == "corrupt":
         say(f"recomputing {shown(run_dir)}: corrupt ({status[1]})")
-    from puma_bench.core.threads import resolve_num_threads
-
     plain["num_threads"] = resolve_num_threads(plain["num_threads"], hc.launcher)  # auto: from the launcher, cores
     if plain["evaluator"] == "numba":
         from puma_bench.dynamics import kernel
@@ -229,10 +218,6 @@ def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
             say(f"compiled in {kernel.warmup(parallel=parallel):.1f} s")
     trackers = []
     if plain["tracking"]["enabled"]:
-        from hydra.types import RunMode
-
-        from puma_bench.tracking.rerun_tracker import RerunTracker, is_light
-
         light = hc.mode == RunMode.MULTIRUN and is_light(plain["tracking"], hc.job.num)  # a big sweep stays small
         trackers.append(RerunTracker(plain["tracking"], light=light))
     command = " ".join(["python -m puma_bench", *hc.overrides.task])
@@ -276,9 +261,6 @@ def main(argv: list[str] | None = None) -> None:
             raise UsageError("a sweep (a,b or a..b) makes several configs, but --cfg / --info / --help show "
                              "one config: give a single value")
         if not inspect_only:
-            from .callbacks import resume_finished
-            from .console import slow_step
-
             check_backend(overrides)
             if resume_finished(overrides):   # a finished sweep run again: nothing to validate or launch
                 return
@@ -293,29 +275,21 @@ def main(argv: list[str] | None = None) -> None:
             extra, lock = claim(overrides, bool(_MULTIRUN & set(args)), yes)
             args += extra
             _HELD.append(lock)
-            from puma_bench.core.lifecycle import mark_parent
-
             mark_parent()   # workers of this call exit if this process dies (puma_bench.core.lifecycle)
     except (UsageError, ConfigError, HydraException, OmegaConfBaseException) as err:
         # ours name the key; Hydra's name the unknown group option / key or the parse error
         print(f"puma_bench: error: {' '.join(str(err).split())}", file=sys.stderr)
         raise SystemExit(2) from None
     if not inspect_only:
-        from puma_bench.tracking.rerun_tracker import disable_analytics
-
         disable_analytics()   # rerun 0.41 reads ~/.config/rerun/analytics.json; only once the call is valid
     if _MULTIRUN & set(args):  # argparse takes no flag between overrides: put it first
         args = ["--multirun"] + [a for a in args if a not in _MULTIRUN]
     sys.argv = [sys.argv[0]] + args
-    from .study import register_sweeper
-
     register_sweeper()   # hydra/sweeper=puma_bench, the default (puma_bench.app.study)
     try:
         _app()
     finally:
         # a sweep that Hydra ended early (a job failed: no on_multirun_end) still ends with its job table
-        from .callbacks import print_pending_table
-
         print_pending_table()
 
 

@@ -11,16 +11,28 @@ from __future__ import annotations
 import functools
 from typing import Any, Mapping
 
-from puma_bench.core.settings import RUN, STUDY, SEED_MAX, ConfigError, check, unknown_key_error  # noqa: F401 (re-exported)
+import yaml
+
+from puma_bench.core.paths import conf_dir
+from puma_bench.core.settings import (  # noqa: F401 (re-exported)
+    RUN,
+    SEED_MAX,
+    STUDY,
+    TRACKING,
+    ConfigError,
+    check,
+    unknown_key_error,
+)
+from puma_bench.model.scenario import load_scenario
+from puma_bench.optimise.backends import available_backends, get_backend
+from puma_bench.problem.interfaces import RunSpec
+from puma_bench.problem.problem import batch_problem
+from puma_bench.tracking.rerun_tracker import check_settings
 
 
 @functools.cache
 def known_keys() -> frozenset[str]:
     """Top-level keys a run config may hold: conf/config.yaml's, its groups', the experiments'."""
-    import yaml
-
-    from puma_bench.core.paths import conf_dir
-
     root = conf_dir()
     keys = {p.name for p in root.iterdir() if p.is_dir() and not p.name.startswith("_")}
     for f in [root / "config.yaml", *sorted((root / "experiment").glob("*.yaml"))]:
@@ -39,12 +51,7 @@ def check_keys(cfg: Mapping[str, Any]) -> None:
 def validate(cfg: Mapping[str, Any]) -> None:
     """Raise ConfigError for the first bad value of a resolved run config. Nothing is run, written or
     compiled: the scenario is loaded as data, the back end only checks its settings."""
-    from puma_bench.optimise.backends import BACKENDS, get_backend     # here, not at import: `import puma_bench.app.config` stays cheap
-    from puma_bench.problem.interfaces import RunSpec
     from puma_bench.optimise.operators import resolve_config
-    from puma_bench.problem.problem import batch_problem
-    from puma_bench.model.scenario import load_scenario
-    from puma_bench.core.settings import TRACKING
 
     check_keys(cfg)
     check({k: cfg[k] for k in RUN if k in cfg}, RUN, "")
@@ -55,8 +62,9 @@ def validate(cfg: Mapping[str, Any]) -> None:
         raise ConfigError(f"tracking.enabled: true needs a tracker that records (tracking=rerun); "
                           f"tracking={tracking['name']} records nothing")
     backend = cfg["backend"]["name"]
-    if backend not in BACKENDS:
-        raise ConfigError(f"backend.name must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    backends = available_backends()   # read when validating: a back end installed since import counts
+    if backend not in backends:
+        raise ConfigError(f"backend.name must be one of {', '.join(backends)}, got {backend!r}")
     try:
         scenario = load_scenario(cfg["scenario"], robot=cfg["robot"])
         resolve_config(cfg["operators"], scenario.n_var)
@@ -65,8 +73,6 @@ def validate(cfg: Mapping[str, Any]) -> None:
                        n_gen=cfg["n_gen"], seed=cfg["seed"], options=cfg["backend"])
         get_backend(backend).check(problem, spec)
         if tracking["enabled"]:   # the scatter's objectives against the robot's joints
-            from puma_bench.tracking.rerun_tracker import check_settings
-
             check_settings(tracking, n_obj=scenario.n_joints)
     except ConfigError:
         raise

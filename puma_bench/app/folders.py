@@ -16,8 +16,9 @@ import socket
 from pathlib import Path
 
 from puma_bench.core import schema
-from .config import ConfigError
 from puma_bench.run.results import TMP_SUFFIX
+
+from .config import ConfigError
 
 LOCK = ".puma_bench.lock"
 _RUN_OWN = {".hydra", LOCK, *schema.TABLES, schema.SUMMARY, schema.ERROR}

@@ -31,6 +31,7 @@ survive a fork, Windows has none) the jobs run one after another, as with the ba
 
 from __future__ import annotations
 
+import importlib
 import logging
 import multiprocessing
 import os
@@ -46,8 +47,10 @@ from hydra.plugins.launcher import Launcher
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, open_dict
 
-from puma_bench.core.lifecycle import fork_blocker
-from puma_bench.core.threads import JOBS_AT_ONCE, available_cores, threads_per_job   # JOBS_AT_ONCE: read in a worker
+from puma_bench.core.lifecycle import die_with_parent, fork_blocker
+from puma_bench.core.threads import JOBS_AT_ONCE, available_cores, threads_per_job  # JOBS_AT_ONCE: read in a worker
+
+from .console import say
 
 log = logging.getLogger(__name__)
 
@@ -69,8 +72,6 @@ class _Exit:
 
 
 def _worker_init(workers: int) -> None:
-    from puma_bench.core.lifecycle import die_with_parent
-
     os.environ[JOBS_AT_ONCE] = str(workers)
     die_with_parent()   # a worker of this call exits when the app's process dies (puma_bench.core.lifecycle)
 
@@ -93,7 +94,6 @@ def _compile_once(config: DictConfig, threads_per_job: int) -> None:
     if config.get("evaluator") != "numba" or threads_per_job != 1:
         return
     from puma_bench.dynamics import kernel
-    from .console import say
 
     if not kernel.is_compiled_cached(parallel=False):
         say("compiling the simulation kernel (first run only) ...")
@@ -103,8 +103,6 @@ def _compile_once(config: DictConfig, threads_per_job: int) -> None:
 def _warm_up_sweep_end() -> None:
     """Import what the sweep's end needs in this process (the report: pandas, scipy, matplotlib; about 4 s),
     while the workers run the jobs, so that the report starts at once when they are done."""
-    import importlib
-
     try:
         importlib.import_module("puma_bench.report")
     except Exception:  # noqa: BLE001 - only a head start: the callback imports it again and reports the error

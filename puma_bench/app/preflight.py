@@ -11,18 +11,22 @@ import math
 from pathlib import Path
 from typing import Any
 
+from hydra import compose, initialize_config_dir
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.core.override_parser.types import ChoiceSweep, RangeSweep
 from omegaconf import OmegaConf
 
+from puma_bench.core.paths import conf_dir, load_group
+from puma_bench.run.results import remove_stale_tmp
+
+from .callbacks import report_question
 from .config import ConfigError
 from .folders import FolderError, FolderLock, check_target, create_unique
-from puma_bench.core.paths import load_group
-from puma_bench.run.results import remove_stale_tmp
+from .study import study_question
 
 
 def _n_values(override) -> int:
     """How many values a sweep override takes, without expanding a range (O(1))."""
-    from hydra.core.override_parser.types import ChoiceSweep, RangeSweep
-
     value = override.value()
     if isinstance(value, RangeSweep):
         start, stop, step = value.start, value.stop, value.step
@@ -35,8 +39,6 @@ def _n_values(override) -> int:
 def count_jobs(overrides: list[str], params: dict | None) -> int:
     """Jobs of the sweep: the product of the swept values (the call's and the experiment's own
     ``hydra.sweeper.params``, the call's winning for the same key)."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
     parser = OverridesParser.create()
     sizes = {o.get_key_element(): _n_values(o) for o in parser.parse_overrides(overrides) if o.is_sweep_override()}
     for key, value in (params or {}).items():
@@ -47,8 +49,6 @@ def count_jobs(overrides: list[str], params: dict | None) -> int:
 
 def _first(override) -> str:
     """A sweep's first value, without expanding a range (Hydra's iterator builds the whole list)."""
-    from hydra.core.override_parser.types import RangeSweep
-
     value = override.value()
     if isinstance(value, RangeSweep) and not value.shuffle:
         return str(value.start)
@@ -57,11 +57,6 @@ def _first(override) -> str:
 
 def _base(overrides: list[str]):
     """The composed config (with Hydra's) of the call's fixed values and each sweep's first value."""
-    from hydra import compose, initialize_config_dir
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    from puma_bench.core.paths import conf_dir
-
     parsed = OverridesParser.create().parse_overrides(overrides)
     base = [o.input_line for o in parsed if not o.is_sweep_override()]
     base += [f"{o.get_key_element()}={_first(o)}" for o in parsed if o.is_sweep_override()]
@@ -94,12 +89,8 @@ def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], F
     hydra_cfg = cfg.hydra
     outputs = (hydra_cfg.get("callbacks") or {}).get("sweep_outputs")
     if outputs is not None:   # the report's question: Hydra builds the callbacks for a single run too
-        from .callbacks import report_question
-
         question = report_question(outputs.get("compare"), outputs.get("baseline"))
         if str(outputs.get("_target_", "")).endswith("StudyOutputs"):
-            from .study import study_question
-
             study_question(question)
     if multirun:
         check_launcher(hydra_cfg)

@@ -15,13 +15,18 @@ with the folders (killed runs, copies, deletions).
 from __future__ import annotations
 
 import argparse
+import csv
+import hashlib
 import math
 import os
 import sys
 from pathlib import Path
 from typing import Any
 
+from puma_bench.core.cores import in_threads
+from puma_bench.core.provenance import git_commit
 from puma_bench.run import results
+
 from .console import shown
 
 #: the columns of the listing, in order
@@ -62,8 +67,6 @@ def run_row(run_dir: Path) -> dict[str, Any]:
 def index(paths) -> list[dict[str, Any]]:
     """The rows of every run folder at or below ``paths`` (sorted by folder), read on one thread per core
     (checking a run is mostly hashing and reading parquet, which release the GIL)."""
-    from puma_bench.core.cores import in_threads
-
     return in_threads(run_row, results.find_runs(paths))
 
 
@@ -71,10 +74,6 @@ def index_digest(paths) -> str:
     """A digest of what the run folders below ``paths`` hold (each top-level file's name, size and
     modification time) and of the code (git commit): equal digests mean a report or merged recording
     made from them is still current. Costs a stat per file, not a read."""
-    import hashlib
-
-    from puma_bench.core.provenance import git_commit
-
     h = hashlib.sha256(str(git_commit(mark_dirty=True)).encode())
     for d in results.find_runs(paths):
         for f in sorted(p for p in d.iterdir() if p.is_file()):
@@ -125,8 +124,6 @@ def format_table(rows: list[dict[str, Any]], columns=COLUMNS, headers: dict[str,
 
 def write_csv(rows: list[dict[str, Any]], path: Path) -> Path:
     """The same rows as a CSV file (COLUMNS plus ``reason``; empty cells for missing values)."""
-    import csv
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as fh:

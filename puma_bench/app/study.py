@@ -12,6 +12,8 @@
 
 from __future__ import annotations
 
+import argparse
+import sys
 from importlib import metadata
 from pathlib import Path
 from typing import Any, Mapping
@@ -23,7 +25,12 @@ from hydra.core.plugins import Plugins
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from puma_bench.core.settings import STUDY, ConfigError, check
+from puma_bench.core.settings import REPORT, STUDY, ConfigError, check, parse_levels
+from puma_bench.model.scenario import load_scenario
+from puma_bench.problem.problem import evaluate, hv_reference, reference_gains
+
+from .callbacks import report_question
+from .compose_cache import install
 
 
 def _key(item: str) -> str:
@@ -67,8 +74,6 @@ class StudySweeper(BasicSweeper):
         self.arms = dict(arms or {})
 
     def setup(self, *, hydra_context: Any, task_function: Any, config: DictConfig) -> None:
-        from .compose_cache import install
-
         install(hydra_context)   # one compose per config class, not per job (puma_bench.app.compose_cache)
         super().setup(hydra_context=hydra_context, task_function=task_function, config=config)
 
@@ -100,10 +105,8 @@ def fixed_baselines(robot: str, scenario: str, n_uniform: int | None = None) -> 
       (``budget.n_uniform`` points in (0, 1]), the one of highest HV w.r.t. the problem's reference
       point (as in ``puma_bench.checks.validity``); diverged gains excluded;
     * the paper's Table 1 gains, when the robot has them (PUMA 560) and they lie in the box."""
-    from puma_bench.indicators.metrics import hypervolume
-    from puma_bench.problem.problem import evaluate, hv_reference, reference_gains
-    from puma_bench.model.scenario import load_scenario
     from puma_bench.checks.validity import load_settings
+    from puma_bench.indicators.metrics import hypervolume
 
     sc = load_scenario(scenario, robot=robot)
     ref = hv_reference(sc)       # the same "auto" point as the runs (computed once per process)
@@ -198,8 +201,6 @@ class StudyOutputs(Callback):
     ``compare``, ``baseline``: the report's question, as for every sweep (conf/config.yaml)."""
 
     def __init__(self, *, compare, baseline) -> None:
-        from .callbacks import report_question
-
         self.question = report_question(compare, baseline)
         study_question(self.question)
 
@@ -236,9 +237,6 @@ def register_sweeper() -> None:
 def main(argv: list[str] | None = None) -> int:
     """``python -m puma_bench.study [SWEEP] [--out FILE]``: rewrite the study report from a finished
     study folder (its ``multirun.yaml`` gives the study block), without starting or checking a job."""
-    import argparse
-    import sys
-
     ap = argparse.ArgumentParser(prog="python -m puma_bench.study",
                                  description="Rewrite the study report from a finished study folder; no run is started.")
     ap.add_argument("sweep", nargs="?", default="experiments/study", help="the study folder [experiments/study]")
@@ -252,7 +250,6 @@ def main(argv: list[str] | None = None) -> int:
               "(run `python -m puma_bench experiment=study` first)", file=sys.stderr)
         return 2
     from puma_bench.report.loading import question_of
-    from puma_bench.core.settings import REPORT, parse_levels
 
     notes: list[str] = []   # said once the report is written: an error stays the only line
     try:

@@ -18,6 +18,7 @@ overhead, by appending a function that takes the parsed args and prints its tabl
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import subprocess
 import sys
@@ -26,10 +27,16 @@ import time
 from pathlib import Path
 
 import numpy as np
+from omegaconf import OmegaConf
 
-from puma_bench.core.paths import load_group
-from puma_bench.model.scenario import Scenario, load_scenario
+from puma_bench.core.paths import conf_dir, load_group
+from puma_bench.core.threads import resolve_num_threads
 from puma_bench.dynamics.simulation import RowDynamics, SimResult, closed_loop
+from puma_bench.model.scenario import Scenario, load_scenario
+from puma_bench.optimise.backends import get_backend
+from puma_bench.optimise.backends.base import RunSpec
+from puma_bench.problem.problem import batch_problem, evaluate
+from puma_bench.tracking.rerun_tracker import RerunTracker
 
 
 def loop_closed_loop(scenario: Scenario, X: np.ndarray) -> SimResult:
@@ -117,10 +124,6 @@ def _default_cfg(**overrides) -> dict:
     """The app's default run config (conf/config.yaml + experiment=realvalued), composed by Hydra, with
     ``num_threads: auto`` resolved as for a single run (every core), as the app does at job start."""
     from hydra import compose, initialize_config_dir
-    from omegaconf import OmegaConf
-
-    from puma_bench.core.paths import conf_dir
-    from puma_bench.core.threads import resolve_num_threads
 
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         cfg = compose("config", overrides=["experiment=realvalued", *[f"{k}={v}" for k, v in overrides.items()]])
@@ -132,12 +135,6 @@ def _default_cfg(**overrides) -> dict:
 def section_optimizer(args) -> None:
     """Optimiser overhead per generation (all but the batched evaluation) at pop 100: pymoo, DEAP and
     Optuna (ask-tell, one batch per generation; skipped if the optional extra is not installed)."""
-    import importlib.util
-
-    from puma_bench.optimise.backends import get_backend
-    from puma_bench.optimise.backends.base import RunSpec
-    from puma_bench.problem.problem import batch_problem
-
     print(f"== optimiser overhead per generation, NSGA-II, pop 100 x {args.generations} generations, "
           f"scenario {args.scenario!r}, numba evaluator, best of 3")
     print(f"  {'back end':>8} {'operators':>11} {'eval ms/gen':>12} {'overhead ms/gen':>16} {'overhead/eval':>14}")
@@ -163,7 +160,6 @@ def section_optimizer(args) -> None:
 def section_tracking(args) -> None:
     """A default run (experiment=realvalued, 100 x 100) with the rerun recording on and off."""
     from puma_bench.run.run import execute
-    from puma_bench.tracking.rerun_tracker import RerunTracker
 
     cfg = _default_cfg(n_gen=args.generations)
     print(f"== tracking overhead: experiment=realvalued, pop 100 x {args.generations} generations, "
@@ -183,8 +179,6 @@ def section_tracking(args) -> None:
 
 def section_api(args) -> None:
     """``evaluate(X, "realistic")`` (a scenario name) against ``evaluate(X, loaded_scenario)`` at N = 200."""
-    from puma_bench.problem.problem import evaluate
-
     sc = load_scenario(args.scenario)
     X = np.random.default_rng(0).uniform(sc.gain_lower, sc.gain_upper, (200, sc.n_var))
     evaluate(X, args.scenario)   # kernel loaded, name cached: what every later call sees

@@ -36,16 +36,20 @@ import dataclasses
 import sys
 import time
 from dataclasses import dataclass, field
+
+import moocore
 import numpy as np
 import pandas as pd
 import yaml
 
 from puma_bench.core.paths import conf_dir, group_options
-from puma_bench.problem.problem import batch_problem, evaluate
-from puma_bench.model.robots import robot_data
-from puma_bench.model.scenario import Scenario, load_scenario
 from puma_bench.core.schema import variable_names
 from puma_bench.core.settings import VALIDITY, check, unknown_key_error
+from puma_bench.model.robots import robot_data
+from puma_bench.model.scenario import Scenario, load_scenario
+from puma_bench.model.stability import spectral_radius
+from puma_bench.problem import problem
+from puma_bench.problem.problem import batch_problem, evaluate
 
 BUDGET_KEYS = tuple(VALIDITY["budget"].schema)   # the check's budget: settings.VALIDITY
 
@@ -69,8 +73,6 @@ def load_settings(**budget) -> dict:
 def hv_reference(sc: Scenario) -> np.ndarray:
     """The scenario's HV reference point, rad: ``problem.hv_reference(sc)`` where the suite has it
     (reference points resolved outside the Scenario), else the Scenario's own field."""
-    from puma_bench.problem import problem
-
     fn = getattr(problem, "hv_reference", None)
     return np.asarray(fn(sc) if callable(fn) else sc.hv_reference, dtype=float)
 
@@ -126,8 +128,6 @@ def hypervolume(Z, exact_max: int, approx_samples: int) -> tuple[float, str]:
     """HV of normalised objectives ``Z`` (reference point 1 in every objective) and how it was
     computed: exact (moocore.hypervolume) up to ``exact_max`` non-dominated points, else
     moocore.hv_approx (Rphi-FWE+, deterministic). Rows not strictly inside [0, 1) add nothing."""
-    import moocore
-
     Z = np.asarray(Z, dtype=float)
     Z = Z[np.isfinite(Z).all(1) & (Z < 1.0).all(1)] if Z.size else Z.reshape(0, 1)
     if len(Z) == 0:
@@ -147,18 +147,12 @@ def nominal_radius(sc: Scenario, kp, kd):
     nominal loop is unstable, which a 1 s horizon with saturated torques may not show as divergence."""
     if sc.control != "zoh":
         return None
-    try:
-        from puma_bench.model.stability import spectral_radius
-    except ImportError:  # before the digital loop (issue 12, items 1-2)
-        return None
     return spectral_radius(np.asarray(kp, float), np.asarray(kd, float), sc.dt,
                            int(getattr(sc, "delay_periods", 0)), str(getattr(sc, "velocity", "measured")))
 
 
 def nondominated(F) -> np.ndarray:
     """(N,) bool: non-dominated rows, one of each set of duplicates kept (moocore)."""
-    import moocore
-
     F = np.asarray(F, dtype=float)
     return np.asarray(moocore.is_nondominated(F), dtype=bool) if len(F) else np.zeros(0, bool)
 

@@ -6,6 +6,7 @@ maps over them."""
 from __future__ import annotations
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 
 
 def available_cores() -> int:
@@ -19,8 +20,6 @@ def available_cores() -> int:
 def in_threads(fn, items) -> list:
     """``[fn(x) for x in items]``, in order, on one thread per core: reading parquet, hashing files and
     moocore's indicators release the GIL (measured: 100 runs' IGD+ 17.8 s on one thread)."""
-    from concurrent.futures import ThreadPoolExecutor
-
     items = list(items)
     n = min(available_cores(), len(items))
     if n <= 1:

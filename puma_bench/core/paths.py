@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from omegaconf import DictConfig, OmegaConf
 
 
 @cache
@@ -44,8 +45,6 @@ def to_plain(cfg: Any) -> dict:
     """A config section as a plain dict: an OmegaConf ``DictConfig`` resolved, a mapping copied."""
     if cfg is None:
         return {}
-    from omegaconf import DictConfig, OmegaConf
-
     if isinstance(cfg, DictConfig):
         return OmegaConf.to_container(cfg, resolve=True)
     return dict(cfg)

@@ -24,7 +24,6 @@ from typing import Any, Mapping
 
 from .cores import available_cores
 
-
 #: jobs the app's launcher (puma_bench.app.launcher) runs at once, set in each of its workers
 JOBS_AT_ONCE = "PUMA_BENCH_JOBS_AT_ONCE"
 

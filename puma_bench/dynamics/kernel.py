@@ -66,7 +66,9 @@ import numpy as np
 import pinocchio as pin
 from numba import njit, prange
 
+from puma_bench.model.robots import puma560
 from puma_bench.model.scenario import Scenario
+
 from .simulation import SimResult
 
 LANES = 8  # individuals per block (one row of 8 doubles per quantity)
@@ -1026,8 +1028,6 @@ def _signature():
 
 def warmup(parallel: bool = False) -> float:
     """Compile (or load from the cache) the closed-loop kernel; returns the seconds it took."""
-    from puma_bench.model.robots import puma560
-
     t0 = time.perf_counter()
     model = puma560()
     tab = extract_tables(model)

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
+import example_robot_data
 import numpy as np
 import pinocchio as pin
 
@@ -62,8 +63,6 @@ def load_robot(robot: "str | Mapping" = "puma560", payload: float = 0.0) -> pin.
 
 
 def _urdf_path(subpath: str) -> Path:
-    import example_robot_data
-
     return Path(example_robot_data.getModelPath(subpath)) / subpath
 
 

@@ -14,10 +14,21 @@ from typing import Mapping
 import numpy as np
 import pinocchio as pin
 
-from . import robots, trajectory
 from puma_bench.core.paths import group_options, load_group, to_plain
+
 # the scenario's keys, modes and ranges: settings.SCENARIO (its mode names used here)
-from puma_bench.core.settings import CONTROL_MODES, FRICTION_MODES, GAIN_BOXES, INITIAL_STATES, SCENARIO, VELOCITY_MODES, Num, check  # noqa: F401
+from puma_bench.core.settings import (  # noqa: F401
+    CONTROL_MODES,
+    FRICTION_MODES,
+    GAIN_BOXES,
+    INITIAL_STATES,
+    SCENARIO,
+    VELOCITY_MODES,
+    Num,
+    check,
+)
+
+from . import robots, trajectory
 from .stability import stability_box
 
 

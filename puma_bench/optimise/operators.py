@@ -63,11 +63,13 @@ import numpy as np
 from pymoo.core.crossover import Crossover
 from pymoo.core.mutation import Mutation
 from pymoo.core.variable import get
+from pymoo.operators.crossover.sbx import SBX, cross_sbx
+from pymoo.operators.mutation.pm import PM, mut_pm
 
 from puma_bench.core.paths import group_options, load_group, to_plain
+
 # the operators' config schema (types, keys, ranges): settings.OPERATORS; its mode names used here
 from puma_bench.core.settings import CROSSOVER_TYPES, MUTATION_TYPES, OPERATORS, REPAIR_RULES, check  # noqa: F401
-
 
 # ---------------------------------------------------------------------------------------------
 # Pure-numpy cores
@@ -347,9 +349,6 @@ def make_pymoo_operators(cfg: Any, n_var: int):
     (individual-level prob 1, so the per-variable rate is ``prob_var``, 1/n by default, as in
     Deb et al. 2002).
     """
-    from pymoo.operators.crossover.sbx import SBX
-    from pymoo.operators.mutation.pm import PM
-
     c = resolve_config(cfg, n_var)
     cx, mu, rule = c["crossover"], c["mutation"], c["repair"]
     if cx["type"] == "sbx":
@@ -394,8 +393,6 @@ class NumpyCrossover:
             raise ValueError(f"parents must both be (M, {len(self.xl)}), got {P1.shape} and {P2.shape}")
         cross = rng.random(A.shape[0]) < self.prob if self.apply_prob else np.ones(A.shape[0], bool)
         if self.type == "sbx":
-            from pymoo.operators.crossover.sbx import cross_sbx
-
             M = A.shape[0]
             col = lambda v: np.full((M, 1), float(v))  # noqa: E731
             Q = cross_sbx(np.stack([A, B]), self.xl, self.xu, col(self.params["eta"]),
@@ -425,8 +422,6 @@ class NumpyMutation:
         if X2.shape[1] != len(self.xl):
             raise ValueError(f"X must be (M, {len(self.xl)}), got {X.shape}")
         if self.type == "polynomial":
-            from pymoo.operators.mutation.pm import mut_pm
-
             M = X2.shape[0]
             out = mut_pm(X2, self.xl, self.xu, np.full(M, float(self.params["eta"])),
                          np.full(M, self.prob_var), at_least_once=False, random_state=rng)

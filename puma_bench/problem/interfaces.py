@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol
 import numpy as np
 
 if TYPE_CHECKING:  # annotations only: the back ends need not import the robot model (pinocchio)
-    from puma_bench.model.scenario import Scenario
     from puma_bench.dynamics.simulation import SimResult
+    from puma_bench.model.scenario import Scenario
 
 
 @dataclass(frozen=True)

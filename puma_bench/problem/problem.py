@@ -13,11 +13,12 @@ from functools import lru_cache
 
 import numpy as np
 
-from .interfaces import BatchProblem
+from puma_bench.core.settings import EVALUATORS  # the evaluator names (settings.RUN)
+from puma_bench.dynamics.simulation import SimResult, closed_loop
 from puma_bench.model.robots import robot_data
 from puma_bench.model.scenario import Scenario, load_scenario
-from puma_bench.core.settings import EVALUATORS   # the evaluator names (settings.RUN)
-from puma_bench.dynamics.simulation import SimResult, closed_loop
+
+from .interfaces import BatchProblem
 
 
 def check_gains(X, scenario: Scenario, allow_out_of_bounds: bool = False) -> np.ndarray:

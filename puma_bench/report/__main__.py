@@ -7,7 +7,11 @@ import shlex
 import sys
 from pathlib import Path
 
+from puma_bench.core.settings import REPORT, ConfigError, parse_levels
+
+from .loading import find_run_dirs, question_of
 from .markdown import build_report
+from .pooling import PoolingError
 
 
 def main(argv=None) -> int:
@@ -30,8 +34,6 @@ def main(argv=None) -> int:
     ap.add_argument("--min-runs", type=int, default=5, help="groups with fewer runs get no test")
     ap.add_argument("--no-simulate", action="store_true", help="skip re-simulating the best run")
     a = ap.parse_args(argv)
-    from puma_bench.core.settings import REPORT, ConfigError, parse_levels
-
     try:   # the command line's question through the same rules as the config's (settings.REPORT)
         baseline = REPORT["baseline"](parse_levels(a.baseline, "--baseline"), "--baseline") \
             if a.baseline is not None else None
@@ -42,8 +44,6 @@ def main(argv=None) -> int:
     for p in a.paths:
         if not p.exists():
             ap.error(f"no such folder: {p}")
-    from .loading import find_run_dirs, question_of
-
     notes: list[str] = []   # said once the report is written: an error stays the only line
     try:   # the question the first folder's sweep asked (else conf/config.yaml's), unless the command line says otherwise
         question = question_of(a.paths[0], say=notes.append if a.compare is None or a.baseline is None else None)
@@ -65,8 +65,6 @@ def main(argv=None) -> int:
                   file=sys.stderr)
             return 2
     command = "python -m puma_bench.report " + " ".join(shlex.quote(x) for x in argv)
-    from .pooling import PoolingError
-
     try:
         out = build_report(a.paths, a.out, compare=compare, baseline=baseline,
                            hv_method=a.hv_method, exact_max=a.exact_max, mc_samples=a.mc_samples, mc_seed=a.mc_seed,

@@ -16,6 +16,7 @@ import pandas as pd
 
 from puma_bench.core.cores import in_threads
 from puma_bench.indicators.metrics import best_compromise
+
 from . import indicators as ind
 from . import statistics as st
 from .loading import GROUP_FACTORS, Run

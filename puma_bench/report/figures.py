@@ -13,14 +13,19 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import multiprocessing
+import os
 import pickle
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 from scipy import stats
 
-from puma_bench.core.lifecycle import fork_is_safe
+from puma_bench.core.cores import available_cores
+from puma_bench.core.lifecycle import fork_is_safe, watch_parent
+
 from . import analysis as an
 
 DPI = 110
@@ -54,8 +59,6 @@ def _draw(blob: bytes, path: Path) -> None:
 def figure_workers(cores: int | None = None) -> int:
     """Worker processes for :func:`drawing` (``auto``): one per core, at most 4 (the report's own process
     mostly waits for them once the analysis is done); 0 on one core, where a worker only adds work."""
-    from puma_bench.core.cores import available_cores
-
     n = available_cores() if cores is None else int(cores)
     return 0 if n <= 1 else min(4, n)
 
@@ -75,12 +78,6 @@ def drawing(workers: int):
     outer = _POOL.get()
     executor = outer[0] if outer is not None else None
     if executor is None and workers > 0 and fork_is_safe():
-        import multiprocessing
-        import os
-        from concurrent.futures import ProcessPoolExecutor
-
-        from puma_bench.core.lifecycle import watch_parent
-
         try:
             executor = ProcessPoolExecutor(int(workers), mp_context=multiprocessing.get_context("fork"),
                                            initializer=watch_parent, initargs=(os.getpid(),))

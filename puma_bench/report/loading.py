@@ -16,20 +16,26 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import yaml
+from omegaconf import OmegaConf
 
 from puma_bench.core import schema
+from puma_bench.core.cores import in_threads
+from puma_bench.core.paths import conf_dir
+from puma_bench.core.settings import (
+    GROUP_FACTORS,  # noqa: F401  (summary.json fields that make a group of runs)
+    REPORT,
+    ConfigError,
+    check,
+)
 from puma_bench.run import results
-from puma_bench.core.settings import GROUP_FACTORS  # noqa: F401  (summary.json fields that make a group of runs)
+
 
 def sweep_question(folder) -> dict | None:
     """The question a sweep's own report answered, ``{"compare": [...], "baseline": {...}}``: the
     parameters of ``hydra.callbacks.sweep_outputs`` in ``<folder>/multirun.yaml`` (settings.REPORT).
     None for a folder without that file, or a sweep made before those parameters existed; ConfigError
     naming the file for one that does not parse or holds bad values."""
-    from omegaconf import OmegaConf
-
-    from puma_bench.core.settings import REPORT, ConfigError, check
-
     f = Path(folder) / "multirun.yaml"
     if not f.is_file():
         return None
@@ -46,11 +52,6 @@ def sweep_question(folder) -> dict | None:
 def conf_question() -> dict:
     """The question conf/config.yaml gives a sweep's report (``hydra.callbacks.sweep_outputs``): what a
     report of folders that record none (run folders, sweeps made before it was recorded) answers."""
-    import yaml
-
-    from puma_bench.core.paths import conf_dir
-    from puma_bench.core.settings import REPORT, check
-
     cb = yaml.safe_load((conf_dir() / "config.yaml").read_text())["hydra"]["callbacks"]["sweep_outputs"]
     return check({k: cb.get(k) for k in REPORT}, REPORT, "conf/config.yaml: hydra.callbacks.sweep_outputs")
 
@@ -224,8 +225,6 @@ def load_run(d: Path) -> Run | Skipped:
 def load_runs(paths) -> tuple[list[Run], list[Skipped]]:
     """All runs below ``paths``: (complete runs, skipped run folders)."""
     runs, skipped, first = [], [], {}
-    from puma_bench.core.cores import in_threads
-
     for d, r in zip(dirs := find_run_dirs(paths), in_threads(load_run, dirs)):
         if not isinstance(r, Run):
             skipped.append(r)

@@ -9,15 +9,22 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from omegaconf import OmegaConf
+
+from puma_bench.core import schema
+from puma_bench.core.provenance import git_commit, package_versions
+from puma_bench.indicators.metrics import best_compromise
+from puma_bench.model.robots import robot_data
+from puma_bench.problem.problem import reference_gains, simulate
 
 from . import analysis as an
 from . import figures as fg
+from . import grid as gr
 from . import statistics as st
 from . import suite
-from puma_bench.core import schema
-from puma_bench.core.provenance import git_commit, package_versions
 from .indicators import REFERENCE
 from .loading import load_runs
+from .suite import problem_count
 
 REPORT_PACKAGES = ("puma-bench", "numpy", "scipy", "pandas", "pyarrow", "pymoo", "moocore", "matplotlib", "numba", "pin")
 
@@ -335,8 +342,6 @@ def _run_config(run) -> tuple:
     cfg_file = run.path / ".hydra" / "config.yaml"
     if cfg_file.is_file():
         try:
-            from omegaconf import OmegaConf
-
             cfg = OmegaConf.to_container(OmegaConf.load(cfg_file), resolve=True)
         except Exception:  # noqa: BLE001 - an unreadable config falls back to the names
             cfg = {}
@@ -352,8 +357,6 @@ REFERENCE_NAME = "paper_table1"
 
 
 def _best_run_md(sec, files_dir: Path, rel: str, opts) -> list[str]:
-    from puma_bench.indicators.metrics import best_compromise
-
     best = sec.best_run()
     L = ["### Overall best run vs the hand-tuned reference gains\n"]
     r = best.run
@@ -369,9 +372,6 @@ def _best_run_md(sec, files_dir: Path, rel: str, opts) -> list[str]:
     x = r.archive_X[i]
     robot, scenario = _run_config(r)
     try:
-        from puma_bench.problem.problem import reference_gains, simulate
-        from puma_bench.model.robots import robot_data
-
         has_ref = REFERENCE_NAME in (robot_data(robot).get("reference_gains") or {})
         x_ref = reference_gains(REFERENCE_NAME, robot=robot) if has_ref else None
         X = np.vstack([x, x_ref]) if has_ref else x[None, :]
@@ -437,8 +437,6 @@ def suite_headline(sc) -> str:
 
 
 def _suite_md(cells, sections, files_dir: Path, rel: str, opts) -> list[str]:
-    from .suite import problem_count
-
     L = ["## Suite summary across problems\n"]
     n_prob = problem_count(sections)
     L.append(f"A problem = robot × scenario ({n_prob} in this report). For each cell of the other grouping "
@@ -630,8 +628,6 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
                                 "exceeds it"], [[r["problem"], r["algorithm"], f(r["value"]), f(r["best"]),
                                                 f"{r['beaten_by']} of {r['n_runs']}"] for r in fixed_rows]))
         if grid:
-            from . import grid as gr
-
             grid_df = gr.grid_table(sections, baseline=opts.baseline["operators"],  # rows numbered from 0
                                     margin=equivalence_margin, min_runs=min_runs)
             first += _grid_md(grid_df, files_dir, rel, equivalence_margin)
@@ -664,8 +660,6 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
          f"Generated {_dt.datetime.now().isoformat(timespec='seconds')} by `puma_bench.report`.\n",
          f"## Headline: {_headline_question(opts)}\n"]
     if grid_df is not None:   # the study: per cell, both indicators, from the grid table alone
-        from . import grid as gr
-
         H.append("Each line below is a row of the grid table (*Where does each family win?*): two-sided rank sum, "
                  "Holm over the cells of one family pair and indicator, A12 with a 95 % bootstrap interval; "
                  "*undecided* = neither a significant difference nor TOST equivalence.\n")
@@ -723,8 +717,6 @@ def _fixed_rows(sections, fixed: dict) -> list[dict]:
 def _grid_md(df, files_dir: Path, rel: str, margin: float) -> list[str]:
     """The grid view: the answer in sentences, heatmaps and the table (one Holm family per
     problem x algorithm x family x indicator)."""
-    from . import grid as gr
-
     L = ["## Where does each family win? (pop × gen grid)\n"]
     L += gr.winner_sentences(df) + [""]
     if df is None or df.empty:

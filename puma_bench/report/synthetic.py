@@ -16,9 +16,11 @@ import pandas as pd
 import yaml
 
 from puma_bench.core import schema
-from puma_bench.run import results
 from puma_bench.indicators.metrics import hypervolume
 from puma_bench.indicators.pareto import nondominated_mask
+from puma_bench.run import results
+
+from . import build_report
 
 HV_REFERENCE = {
     "realistic": [35.0, 43.2, 64.2, 0.0159, 47.0, 0.000303],
@@ -215,8 +217,6 @@ def main(argv=None) -> None:
     root = write_sweep(a.out, n_runs=a.runs, archive=a.archive)
     print(f"wrote {a.runs} runs to {root} in {time.perf_counter() - t:.1f} s")
     if not a.no_report:
-        from . import build_report
-
         t = time.perf_counter()
         out = build_report([root], root / "report.md")
         print(f"report {out} in {time.perf_counter() - t:.1f} s")

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import yaml
 
 from puma_bench.core import schema
 from puma_bench.core.schema import ERROR, SUMMARY, TABLES
@@ -182,8 +183,6 @@ NON_RESULT_KEYS = ("output_root", "print_every", "tracking", "max_jobs")
 def config_digest(cfg: dict[str, Any]) -> str:
     """SHA-256 of the resolved run config without the keys that do not change results: a resumed
     sweep skips a job only if its summary was made with the same digest."""
-    import hashlib
-
     kept = {k: v for k, v in cfg.items() if k not in NON_RESULT_KEYS and k != "hydra"}
     return hashlib.sha256(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()
 
@@ -388,8 +387,6 @@ def find_runs(paths) -> list[Path]:
 def read_run_config(run_dir: Path) -> dict | None:
     """The run's resolved config as Hydra saved it (``.hydra/config.yaml``), or None if absent/unreadable:
     the key settings of a run that wrote no summary (failed, killed)."""
-    import yaml
-
     try:
         with open(Path(run_dir) / ".hydra" / "config.yaml") as fh:
             cfg = yaml.safe_load(fh)

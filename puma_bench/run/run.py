@@ -14,14 +14,14 @@ import numpy as np
 import pandas as pd
 
 from puma_bench.core import schema
-
-from . import results
+from puma_bench.core.provenance import git_commit, package_versions
+from puma_bench.indicators.metrics import Archive, best_compromise, hypervolume, nondominated_ranks
+from puma_bench.model.scenario import Scenario, load_scenario
 from puma_bench.optimise.backends import get_backend
 from puma_bench.problem.interfaces import Generation, GenerationStats, RunMeta, RunResult, RunSpec, Tracker
-from puma_bench.indicators.metrics import Archive, best_compromise, hypervolume, nondominated_ranks
 from puma_bench.problem.problem import batch_problem, hv_reference, simulate
-from puma_bench.core.provenance import git_commit, package_versions
-from puma_bench.model.scenario import Scenario, load_scenario
+
+from . import results
 
 
 class RunObserver:

@@ -25,11 +25,13 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+import yaml
 
 from puma_bench.core import schema
+from puma_bench.core.paths import conf_dir
+from puma_bench.model.scenario import Scenario, load_scenario
 from puma_bench.optimise.backends.base import BatchProblem, Generation, RunResult, TimedEvaluation
 from puma_bench.problem.problem import batch_problem, hv_reference
-from puma_bench.model.scenario import Scenario, load_scenario
 
 
 def _names(n_joints: int) -> tuple[list[str], list[str]]:
@@ -131,10 +133,7 @@ class RunRecorder:
 
     def __init__(self, problem: TuningProblem, run_dir, *, algorithm: str, seed: int, experiment: str = "own",
                  operators: str = "own", backend: str = "own"):
-        import yaml
-
         from . import results
-        from puma_bench.core.paths import conf_dir
         from .run import RunObserver
 
         self.problem, self.run_dir = problem, Path(run_dir)
@@ -177,6 +176,7 @@ class RunRecorder:
     def finish(self, command: str = "") -> dict[str, Any]:
         """Write the run's files (summary.json last) and return the summary."""
         from puma_bench.indicators.metrics import nondominated_mask
+
         from .run import write_run
 
         if self._last is None:

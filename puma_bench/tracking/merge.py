@@ -15,12 +15,22 @@ to a temporary name and renamed, then read back to check that every run's record
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
+import uuid
 from pathlib import Path
 
-from .rerun_tracker import APPLICATION_ID, DEFAULTS, disable_analytics, joint_color, recording_name_for
+from .base import RunMeta
+from .rerun_tracker import (
+    APPLICATION_ID,
+    DEFAULTS,
+    disable_analytics,
+    joint_color,
+    recording_name_for,
+    verify_recording,
+)
 
 
 def rerun_cli() -> Path:
@@ -54,10 +64,6 @@ def find_runs(sweep_dir: Path | str, name: str = DEFAULTS["file"], exclude: Path
 def _run_label(run_rrd: Path) -> tuple[str, float | None]:
     """(the run's recording name, its final archive HV) from the run folder's summary.json; a run
     without a summary keeps its folder name and no HV."""
-    import json
-
-    from .base import RunMeta
-
     try:
         s = json.loads((run_rrd.parent / "summary.json").read_text())
         meta = RunMeta(run_rrd.parent, s["experiment"], s["algorithm"], s["operators"], "", s["seed"], "", "", 0, 0,
@@ -70,8 +76,6 @@ def _run_label(run_rrd: Path) -> tuple[str, float | None]:
 def write_comparison(runs: list[Path], out: Path, sweep_dir: Path) -> Path:
     """Write the comparison recording of the sweep ``sweep_dir`` (see the module doc) to ``out``; its
     recording id is derived from the sweep folder (same sweep, same id)."""
-    import uuid
-
     import rerun as rr
     import rerun.blueprint as rrb
     from rerun.chunk import RrdReader
@@ -137,7 +141,6 @@ def merge_sweep(sweep_dir: Path | str, out: Path | str | None = None, *, name: s
     is missing from the result. Returns the output path.
     """
     from puma_bench.run import results
-    from .rerun_tracker import verify_recording
 
     disable_analytics()
     sweep_dir = Path(sweep_dir)

@@ -40,6 +40,7 @@ the simulation is sent in one ``send_columns`` per entity.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import uuid
@@ -48,9 +49,11 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
+import pinocchio as pin
 
 from puma_bench.core.paths import load_group, to_plain
 from puma_bench.core.settings import TRACKING
+
 from .base import GenerationStats, RunMeta
 
 APPLICATION_ID = "puma_bench"
@@ -134,8 +137,6 @@ def verify_recording(path: Path | str, recording_id: str | None = None) -> None:
     """Raise unless ``path`` is a complete .rrd (read to its end without a warning) holding
     ``recording_id``: OSError ENOSPC when the file system is full (the rerun sink only logs its write
     errors), RuntimeError otherwise."""
-    import errno
-
     from rerun.chunk import RrdReader
 
     path = Path(path)
@@ -214,8 +215,6 @@ def chain_geometry(model, q: np.ndarray, *, end_effector: str | None = "flange")
     for every BODY and OP_FRAME frame, ``ee`` (K, 3) the end-effector frame's position (the frame
     named ``end_effector``, else the last frame).
     """
-    import pinocchio as pin
-
     data = model.createData()
     q = np.atleast_2d(np.asarray(q, dtype=float))
     K = len(q)
@@ -248,8 +247,6 @@ def chain_geometry(model, q: np.ndarray, *, end_effector: str | None = "flange")
 
 def _quaternions_xyzw(R: np.ndarray) -> np.ndarray:
     """(K, 3, 3) rotation matrices -> (K, 4) unit quaternions, x y z w."""
-    import pinocchio as pin
-
     return np.array([pin.Quaternion(r).coeffs() for r in R])
 
 

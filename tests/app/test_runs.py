@@ -117,8 +117,8 @@ def test_a_verified_folder_is_verified_again_only_when_a_file_changes(tmp_path, 
 
     import numpy as np
 
-    from puma_bench.run import results
     from puma_bench.report.synthetic import write_run
+    from puma_bench.run import results
 
     run = write_run(tmp_path / "r", archive_F=np.array([[1.0, 2.0], [2.0, 1.0]]))
     calls = []

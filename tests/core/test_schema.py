@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from puma_bench.core import schema
-from puma_bench.run import results
 from puma_bench.report.loading import load_run
 from puma_bench.report.synthetic import write_run
+from puma_bench.run import results
 
 README = Path(__file__).resolve().parents[2] / "experiments" / "README.md"
 _RANGES = {"kp1..kpn": ["kp{j}"], "kd1..kdn": ["kd{j}"], "kp1..kdn": ["kp{j}", "kd{j}"], "iae1..iaen": ["iae{j}"]}

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from puma_bench.dynamics import kernel
-from puma_bench.run.results import read_table
-from puma_bench.model.scenario import load_scenario
 from puma_bench.core.threads import available_cores, resolve_num_threads
+from puma_bench.dynamics import kernel
+from puma_bench.model.scenario import load_scenario
+from puma_bench.run.results import read_table
 
 BASIC = {"_target_": "hydra._internal.core_plugins.basic_launcher.BasicLauncher"}
 JOBLIB = {"_target_": "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher", "n_jobs": -1}

@@ -1,7 +1,6 @@
 """The numba kernel against the Pinocchio reference path (same algorithm -> same numbers)."""
 
 import dataclasses
-
 import os
 
 import numpy as np
@@ -9,11 +8,11 @@ import pinocchio as pin
 import pytest
 
 from puma_bench.dynamics import kernel
-from puma_bench.problem.problem import simulate
+from puma_bench.dynamics.simulation import RowDynamics, closed_loop
 from puma_bench.model.robots import puma560
 from puma_bench.model.scenario import load_scenario
-from puma_bench.dynamics.simulation import RowDynamics, closed_loop
 from puma_bench.model.trajectory import Quintic
+from puma_bench.problem.problem import simulate
 
 SCENARIOS = ("ideal", "paper", "realistic")
 

@@ -5,9 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from puma_bench.problem.problem import evaluate, reference_gains, simulate
-from puma_bench.model.scenario import load_scenario
 from puma_bench.dynamics.simulation import friction_torque
+from puma_bench.model.scenario import load_scenario
+from puma_bench.problem.problem import evaluate, reference_gains, simulate
 
 EVALUATOR = "pinocchio"  # the reference path; the kernel is checked against it in test_kernel.py
 

@@ -9,14 +9,14 @@ import pandas as pd
 import pinocchio as pin
 import pytest
 
-from puma_bench.dynamics import kernel
-from puma_bench.optimise.backends import get_backend
-from puma_bench.problem.interfaces import RunSpec
 from puma_bench.core.paths import load_group
-from puma_bench.problem.problem import batch_problem, simulate
-from puma_bench.run.results import read_summary
+from puma_bench.dynamics import kernel
 from puma_bench.model.robots import joint_friction, load_robot, robot_data, robot_names, torque_limits
 from puma_bench.model.scenario import load_scenario
+from puma_bench.optimise.backends import get_backend
+from puma_bench.problem.interfaces import RunSpec
+from puma_bench.problem.problem import batch_problem, simulate
+from puma_bench.run.results import read_summary
 
 ROBOTS = ["puma560", "ur5", "ur10", "panda", "z1"]
 N_JOINTS = {"puma560": 6, "ur5": 6, "ur10": 6, "panda": 7, "z1": 6}

@@ -4,12 +4,12 @@ refusals up front; NSGA-II actually optimises the realistic problem."""
 import numpy as np
 import pytest
 
+from puma_bench.core.paths import load_group
+from puma_bench.indicators.metrics import hypervolume, nondominated_mask
+from puma_bench.model.scenario import load_scenario
 from puma_bench.optimise.backends import get_backend
 from puma_bench.problem.interfaces import RunSpec
-from puma_bench.indicators.metrics import hypervolume, nondominated_mask
-from puma_bench.core.paths import load_group
 from puma_bench.problem.problem import batch_problem, evaluate, hv_reference
-from puma_bench.model.scenario import load_scenario
 
 EVALUATOR = "pinocchio"
 PROBLEM = batch_problem("realistic", evaluator=EVALUATOR)

@@ -12,10 +12,10 @@ import pytest
 
 optuna = pytest.importorskip("optuna")
 
+from puma_bench.core.paths import load_group  # noqa: E402
 from puma_bench.optimise.backends import get_backend  # noqa: E402
 from puma_bench.optimise.backends.base import BatchProblem, RunSpec  # noqa: E402
 from puma_bench.optimise.operators import intermediate_recombination, repair  # noqa: E402
-from puma_bench.core.paths import load_group  # noqa: E402
 from puma_bench.problem.problem import batch_problem  # noqa: E402
 
 PROBLEM = batch_problem("realistic", evaluator="pinocchio")

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from puma_bench.core.paths import load_group
 from puma_bench.optimise.backends import get_backend
 from puma_bench.problem.interfaces import RunSpec
-from puma_bench.core.paths import load_group
 from puma_bench.problem.problem import batch_problem
 
 PROBLEM = batch_problem("realistic", evaluator="pinocchio")

@@ -8,16 +8,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from puma_bench.dynamics import kernel
-from puma_bench.optimise.backends import get_backend
-from puma_bench.optimise.backends.base import RunSpec
 from puma_bench.core.paths import load_group
-from puma_bench.problem.problem import batch_problem, evaluate, reference_gains
+from puma_bench.dynamics import kernel
+from puma_bench.dynamics.simulation import closed_loop
 from puma_bench.model.robots import robot_names
 from puma_bench.model.scenario import inertia_ratio, load_scenario
-from puma_bench.dynamics.simulation import closed_loop
 from puma_bench.model.stability import characteristic_polynomial, spectral_radius, stability_box
 from puma_bench.model.trajectory import Quintic
+from puma_bench.optimise.backends import get_backend
+from puma_bench.optimise.backends.base import RunSpec
+from puma_bench.problem.problem import batch_problem, evaluate, reference_gains
 
 T = 0.01
 

@@ -428,8 +428,8 @@ def test_monte_carlo_is_used_above_the_exact_limit(tmp_path):
 
 
 def test_a_sweeps_question_is_read_back_from_its_multirun_yaml(tmp_path):
-    from puma_bench.report.loading import sweep_question
     from puma_bench.core.settings import ConfigError
+    from puma_bench.report.loading import sweep_question
 
     assert sweep_question(tmp_path) is None                       # no multirun.yaml: a run folder
     mr = tmp_path / "multirun.yaml"

@@ -8,9 +8,8 @@ import pytest
 from scipy import stats
 
 from puma_bench.report import analysis as an
-from puma_bench.report import build_report
+from puma_bench.report import build_report, suite
 from puma_bench.report import statistics as st
-from puma_bench.report import suite
 from puma_bench.report.loading import load_runs
 from puma_bench.report.markdown import fp, suite_headline
 from puma_bench.report.synthetic import write_run, write_suite
@@ -221,9 +220,9 @@ def test_best_run_uses_the_runs_own_robot_config(tmp_path):
     """A run whose .hydra/config.yaml carries the resolved robot mapping is re-simulated with it."""
     import yaml
 
+    from puma_bench.model.robots import robot_data
     from puma_bench.problem.problem import evaluate
     from puma_bench.report.markdown import f
-    from puma_bench.model.robots import robot_data
 
     X = _gain_run(tmp_path / "r", "ur5", 6)
     robot = robot_data("ur5")

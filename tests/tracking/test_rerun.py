@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from puma_bench.problem.interfaces import Generation, RunResult
-from puma_bench.model.scenario import load_scenario
 from puma_bench.dynamics.simulation import closed_loop
+from puma_bench.model.scenario import load_scenario
+from puma_bench.problem.interfaces import Generation, RunResult
+from puma_bench.tracking import merge as merge_module
 from puma_bench.tracking import rerun_tracker as rt
 from puma_bench.tracking.base import GenerationStats, RunMeta
-from puma_bench.tracking import merge as merge_module
 from puma_bench.tracking.merge import merge_sweep, recording_ids
 
 RrdReader = pytest.importorskip("rerun.chunk").RrdReader

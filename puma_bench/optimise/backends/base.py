@@ -10,6 +10,7 @@ end); the operators are pymoo operators and also offer numpy cores that the DEAP
 
 from __future__ import annotations
 
+import time
 from typing import Callable, Protocol
 
 import numpy as np
@@ -41,8 +42,6 @@ class TimedEvaluation:
     """Wraps a BatchProblem.evaluate to count evaluations and time spent evaluating."""
 
     def __init__(self, evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]):
-        import time
-
         self._evaluate = evaluate
         self._clock = time.perf_counter
         self.n_evals = 0

@@ -31,6 +31,7 @@ from deap.tools import mutation as deap_mutation
 
 from puma_bench.indicators.pareto import nondominated_mask
 from puma_bench.optimise.operators import make_numpy_operators, resolve_config
+
 from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation, check_algorithm
 
 ALGORITHMS = ("nsga2",)

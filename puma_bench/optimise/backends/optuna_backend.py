@@ -56,6 +56,7 @@ import numpy as np
 
 from puma_bench.indicators.pareto import nondominated_mask
 from puma_bench.optimise.operators import realvalued_mutation, resolve_config
+
 from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation, check_algorithm
 
 ALGORITHMS = ("nsga2", "nsga3", "tpe")

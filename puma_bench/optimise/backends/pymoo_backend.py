@@ -8,6 +8,7 @@ so that the archive sees every evaluation (MOEA/D evaluates one offspring at a t
 
 from __future__ import annotations
 
+import importlib
 import time
 
 import numpy as np
@@ -18,6 +19,7 @@ from pymoo.util.ref_dirs import get_reference_directions
 
 from puma_bench.indicators.pareto import nondominated_mask
 from puma_bench.optimise.operators import make_pymoo_operators
+
 from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedEvaluation, check_algorithm
 
 # where each algorithm's class lives, imported by build() for the one a run uses: pymoo's AGE-MOEA
@@ -28,8 +30,6 @@ _CLASSES = {"nsga2": ("pymoo.algorithms.moo.nsga2", "NSGA2"), "nsga3": ("pymoo.a
 
 
 def _algorithm_class(name: str):
-    import importlib
-
     module, cls = _CLASSES[name]
     return getattr(importlib.import_module(module), cls)
 

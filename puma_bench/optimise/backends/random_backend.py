@@ -13,8 +13,9 @@ import time
 
 import numpy as np
 
-from puma_bench.problem.interfaces import BatchProblem, Generation, Observer, RunResult, RunSpec
 from puma_bench.indicators.pareto import nondominated_mask
+from puma_bench.problem.interfaces import BatchProblem, Generation, Observer, RunResult, RunSpec
+
 from .base import TimedEvaluation, check_algorithm
 
 ALGORITHMS = ("random",)
