@@ -1,111 +1,259 @@
-"""The package's layer rule (README, *Layout*), checked on the source: no import cycle among the
-package's modules and no import from a lower layer to a higher one, counting imports inside
-functions (the import graph is built with ``ast``, nothing is imported)."""
+"""The package's architecture (README, *Layout*), checked on the source with ``ast`` (nothing is imported):
+
+* no module at the package root but ``__init__`` and ``__main__``: one folder per layer, lowest first
+  (:data:`LAYERS`), plus the root command packages (``python -m puma_bench.runs`` ...), entry points
+  of the top layer that only delegate;
+* imports only downward or within a layer, counting imports inside functions; no import cycle,
+  ``hydra_plugins/`` included (it imports the app; the package never imports it);
+* imports inside functions only of the optional heavy libraries, or of a listed deferred module;
+* each third-party library that a layer owns imported only there, exceptions listed;
+* size budgets: modules <= 500 lines, functions <= 80 lines, exceptions listed.
+
+Every check is a function of a source tree, and ``test_the_checks_can_fail`` runs each on a small
+tree that breaks it.
+"""
 
 from __future__ import annotations
 
 import ast
+import sys
 from pathlib import Path
 
 import pytest
 
-PKG = Path(__file__).resolve().parents[1] / "puma_bench"
+ROOT = Path(__file__).resolve().parents[1]
+PKG = "puma_bench"
+PLUGINS = "hydra_plugins"
 
-# Lowest first; a module may import modules of its own layer or of a lower one. A name ending in
-# "." is a sub-package (every module below it). Same list as README, *Layout*.
-LAYERS = [
-    ("base", ["paths", "provenance", "schema", "settings", "pareto", "cores", "lifecycle"]),
-    ("model", ["robots", "trajectory", "stability", "scenario"]),
-    ("dynamics", ["simulation", "kernel"]),
-    ("problem", ["interfaces", "problem"]),
-    ("backends", ["operators", "backends."]),
-    ("run", ["metrics", "results", "run", "tuning"]),
-    ("tracking", ["tracking."]),
-    ("report", ["report."]),
-    ("app", ["config", "console", "runs", "callbacks", "__main__", "bench", "validity", "study", "compose_cache",
-             "launcher", "folders", "preflight", "threads", "puma_bench"]),
-]
+# Lowest first; a module may import modules of its own layer or of a lower one. Same list as README, *Layout*.
+LAYERS = ["core", "indicators", "model", "dynamics", "problem", "optimise", "run", "tracking", "report", "checks",
+          "app"]
+# Root command packages (``python -m puma_bench.<name>``): entry points of the top layer, holding only an
+# ``__init__`` (a docstring) and a ``__main__`` that calls ``main`` of the module named here.
+COMMANDS = {"runs": "puma_bench.app.runs", "validity": "puma_bench.checks.validity",
+            "bench": "puma_bench.checks.bench", "study": "puma_bench.app.study"}
+ROOT_MAIN = "puma_bench.app.cli"   # ``python -m puma_bench`` (and the ``puma-bench`` script)
 
-# Known exceptions to the rule (none; an entry here needs a comment saying why).
-PENDING: set[tuple[str, str]] = set()
+# Imports inside a function: only of these optional heavy libraries (rerun_cli: rerun-sdk's viewer binary) ...
+OPTIONAL_HEAVY = {"optuna", "deap", "rerun", "rerun_cli", "matplotlib"}
+# ... or of these, each deferred for a measured reason (the import closure of ``import puma_bench``, of
+# the CLI and of the light modules stays what it is; tests/app/test_side_effects.py checks part of it).
+DEFERRED = {
+    "puma_bench.dynamics.kernel": "numba and the kernel's compile: not imported by `import puma_bench`, "
+                                  "load_scenario or the CLI's validation (tests/app/test_side_effects.py)",
+    "puma_bench.indicators.metrics": "numba and pymoo (about 1 s): the CLI, the study's sweeper and the "
+                                     "validity module import without them",
+    "puma_bench.run.run": "pandas, pyarrow, numba, pymoo: `import puma_bench` (tuning) and the CLI stay light",
+    "puma_bench.run.results": "pandas and pyarrow: `import puma_bench` (tuning), the CLI, the rerun tracker "
+                              "and the callbacks stay light",
+    "puma_bench.report": "pandas, scipy, matplotlib (about 3 s): imported at a sweep's end, by the app's "
+                         "launcher in the background while the jobs run (SweepOutputs._start checks "
+                         "sys.modules for it)",
+    "puma_bench.app.runs": "imports results (pandas) at its top; the callbacks import it at a sweep's end",
+    "puma_bench.app.folders": "imports results (pandas) at its top; the CLI imports it when a job starts",
+    "puma_bench.app.preflight": "imports results (pandas) at its top; the CLI imports it once the call is valid",
+    "puma_bench.app.study": "subclasses Hydra's BasicSweeper: imported only after Hydra's first plugin scan "
+                            "(Plugins.instance(), in cli.main), which re-executes hydra's core plugin modules "
+                            "in place, so that its base class is the one Hydra then uses",
+    "puma_bench.checks.validity": "pandas: the study's sweeper imports it only to write its report",
+    "puma_bench.optimise.backends.pymoo_backend": "pymoo: TuningProblem.pymoo() only",
+    "puma_bench.optimise.operators": "pymoo: config.validate only (`import puma_bench.app.config` stays light)",
+    "pymoo": "checks.validity's own NSGA-II run (its module imports without pymoo)",
+    "hydra": "checks.bench composes the default config only in its sections (outside app: its module imports "
+             "without Hydra)",
+    "pyarrow": "tracking.rerun_tracker's Arrow columns, used only with rerun (its module imports without it)",
+    "fcntl": "POSIX only: app.folders imports where fcntl is missing, its lock needs it",
+}
+
+# Third-party libraries and the layers that own them (hydra_plugins may import Hydra too).
+CONFINED = {"rerun": {"tracking"}, "rerun_cli": {"tracking"}, "pymoo": {"optimise"}, "deap": {"optimise"},
+            "optuna": {"optimise"}, "hydra": {"app"}, "omegaconf": {"app"}}
+# (module, library): why it is imported outside its layer
+CONFINED_EXCEPTIONS = {
+    ("puma_bench.indicators.metrics", "pymoo"): "exact hypervolume by pymoo's HV (one hypervolume module: "
+                                                "issue 27 item 2)",
+    ("puma_bench.report.indicators", "pymoo"): "IGD+ by pymoo's IGDPlus (one hypervolume module: issue 27 item 2)",
+    ("puma_bench.checks.validity", "pymoo"): "the validity check's own NSGA-II and pymoo Problem (one pymoo "
+                                             "adapter used through the back-end interface: issue 27 item 2)",
+    ("puma_bench.run.tuning", "optuna"): "TuningProblem.optuna(): the Optuna objective's distributions",
+    ("puma_bench.core.paths", "omegaconf"): "to_plain: the model's loaders accept a Hydra DictConfig",
+    ("puma_bench.report.loading", "omegaconf"): "reads a sweep's multirun.yaml (the recorded report question)",
+    ("puma_bench.report.markdown", "omegaconf"): "reads a run's .hydra/config.yaml to re-simulate its best run",
+    ("puma_bench.checks.bench", "hydra"): "the benchmark composes the app's default config",
+    ("puma_bench.checks.bench", "omegaconf"): "the benchmark composes the app's default config",
+}
+
+MAX_MODULE_LINES = 500
+MAX_FUNCTION_LINES = 80
+# modules over the budget: why
+BIG_MODULES = {
+    "puma_bench.dynamics.kernel": "one numba kernel: the block loop and its stages share compiled helpers "
+                                  "(splitting the compiled module changes the cache)",
+    "puma_bench.tracking.rerun_tracker": "pending split, issue 27 item 3 (settings, geometry, blueprint, tracker)",
+    "puma_bench.report.markdown": "pending split, issue 27 item 3 (analysis and rendering)",
+    "puma_bench.checks.validity": "pending split, issue 27 item 3 (its NSGA-II goes to the back end: item 2)",
+}
+# functions over the budget (module, qualified name): why
+BIG_FUNCTIONS = {
+    ("puma_bench.dynamics.kernel", "_simulate_block"): "the kernel's block loop: one compiled loop over the "
+                                                       "samples, all stages inline",
+    ("puma_bench.report.markdown", "_section_md"): "pending split, issue 27 item 3",
+    ("puma_bench.report.markdown", "_suite_md"): "pending split, issue 27 item 3",
+    ("puma_bench.report.markdown", "build_report"): "pending split, issue 27 item 3",
+    ("puma_bench.report.synthetic", "write_run"): "pending split, issue 27 item 3",
+    ("puma_bench.checks.validity", "check_validity"): "pending split, issue 27 item 3",
+}
 
 
-def module_name(path: Path) -> str:
-    rel = path.relative_to(PKG.parent).with_suffix("")
-    parts = list(rel.parts)
+# ---- the source tree ---------------------------------------------------------------------------------
+
+
+def module_name(root: Path, path: Path) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
     if parts[-1] == "__init__":
         parts = parts[:-1]
     return ".".join(parts)
 
 
-def modules() -> dict[str, Path]:
-    return {module_name(p): p for p in sorted(PKG.rglob("*.py")) if "conf" not in p.relative_to(PKG).parts}
+def sources(root: Path = ROOT) -> dict[str, Path]:
+    """Every module of the package and of hydra_plugins (the package's conf/ holds no code)."""
+    files = sorted((root / PKG).rglob("*.py")) + sorted((root / PLUGINS).rglob("*.py"))
+    return {module_name(root, p): p for p in files}
 
 
-def imports(name: str, path: Path, known: set[str]) -> set[str]:
-    """The package modules that ``name`` imports, anywhere in the file (functions included)."""
-    is_pkg = path.name == "__init__.py"
-    out: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        if isinstance(node, ast.Import):
-            targets = [a.name for a in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = name.split(".") if is_pkg else name.split(".")[:-1]
-                base = base[: len(base) - (node.level - 1)]
-                mod = ".".join(base + ([node.module] if node.module else []))
-            else:
-                mod = node.module or ""
-            targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
-        else:
-            continue
-        for t in targets:
-            while t and t not in known:   # a name imported from a module, or a sub-module path
-                t = t.rpartition(".")[0]
-            if t and t != name:
-                out.add(t)
+def import_nodes(tree: ast.AST):
+    """(node, inside_a_function) for every import statement of a module."""
+    inside: set[int] = set()
+    for f in ast.walk(tree):
+        if isinstance(f, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+            inside.update(id(n) for n in ast.walk(f) if n is not f)
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            yield node, id(node) in inside
+
+
+def targets(name: str, path: Path, node: ast.Import | ast.ImportFrom) -> list[str]:
+    """The absolute names an import statement reaches: modules, and module.attribute for a from-import."""
+    if isinstance(node, ast.Import):
+        return [a.name for a in node.names]
+    if node.level:
+        base = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+        base = base[: len(base) - (node.level - 1)]
+        mod = ".".join(base + ([node.module] if node.module else []))
+    else:
+        mod = node.module or ""
+    return [mod] + [f"{mod}.{a.name}" for a in node.names]
+
+
+def resolve(target: str, known: set[str]) -> str | None:
+    while target and target not in known:   # a name imported from a module, or a sub-module path
+        target = target.rpartition(".")[0]
+    return target or None
+
+
+def graph(root: Path = ROOT) -> dict[str, set[str]]:
+    """Module -> the package (and hydra_plugins) modules it imports, anywhere in the file. An edge into a
+    package's own ``__init__`` from below it is not a layer edge (it is imported with any of its
+    sub-modules), except the root's: ``from puma_bench import x`` is an import of the top layer."""
+    srcs = sources(root)
+    known = set(srcs)
+    out: dict[str, set[str]] = {}
+    for name, path in srcs.items():
+        edges = set()
+        for node, _ in import_nodes(ast.parse(path.read_text(), str(path))):
+            for t in targets(name, path, node):
+                m = resolve(t, known)
+                if m and m != name and (m == PKG or not name.startswith(m + ".")):
+                    edges.add(m)
+        out[name] = edges
     return out
 
 
 def layer_of(name: str) -> int:
-    short = name.removeprefix("puma_bench.") if name != "puma_bench" else "puma_bench"
-    for i, (_, members) in enumerate(LAYERS):
-        for m in members:
-            if short == m or (m.endswith(".") and (short + ".").startswith(m)):
-                return i
-    raise AssertionError(f"module {name} has no layer: add it to LAYERS here and to README, Layout")
+    """Index in LAYERS; the root's __init__/__main__ and the command packages are the top layer's,
+    hydra_plugins is above it."""
+    parts = name.split(".")
+    if parts[0] == PLUGINS:
+        return len(LAYERS)
+    if name in (PKG, f"{PKG}.__main__") or (len(parts) > 1 and parts[1] in COMMANDS):
+        return len(LAYERS) - 1
+    if len(parts) > 1 and parts[1] in LAYERS:
+        return LAYERS.index(parts[1])
+    raise AssertionError(f"module {name} is in no layer: put it in one of the folders {LAYERS}")
 
 
-def graph() -> dict[str, set[str]]:
-    mods = modules()
-    known = set(mods)
-    # a package's __init__ is imported with any of its sub-modules; edges into it are not layer edges
-    return {n: {t for t in imports(n, p, known) if not n.startswith(t + ".")} for n, p in mods.items()}
+def layer_name(i: int) -> str:
+    return LAYERS[i] if i < len(LAYERS) else PLUGINS
 
 
-def test_every_module_has_a_layer():
-    for name in modules():
-        layer_of(name)
+def third_party(root_name: str) -> bool:
+    return root_name not in sys.stdlib_module_names and root_name not in (PKG, PLUGINS, "__future__")
 
 
-def test_no_import_against_the_layers():
-    bad = [f"{a} ({LAYERS[layer_of(a)][0]}) imports {b} ({LAYERS[layer_of(b)][0]})"
-           for a, targets in graph().items() for b in sorted(targets)
-           if layer_of(b) > layer_of(a) and (a, b) not in PENDING]
-    assert not bad, "\n".join(bad)
+# ---- the checks (each returns its violations) --------------------------------------------------------
 
 
-def test_no_import_cycle():
-    g = {a: {b for b in t if (a, b) not in PENDING} for a, t in graph().items()}
+def root_modules(root: Path = ROOT) -> list[str]:
+    return sorted(p.name for p in (root / PKG).glob("*.py") if p.name not in ("__init__.py", "__main__.py"))
+
+
+def unknown_folders(root: Path = ROOT) -> list[str]:
+    folders = {p.name for p in (root / PKG).iterdir() if p.is_dir() and any(p.rglob("*.py"))}
+    return sorted(folders - set(LAYERS) - set(COMMANDS))
+
+
+def _only_docstring(tree: ast.Module) -> bool:
+    return len(tree.body) == 1 and isinstance(tree.body[0], ast.Expr) and isinstance(tree.body[0].value, ast.Constant)
+
+
+def _delegates(tree: ast.Module, target: str) -> bool:
+    """``from <target> import main`` and ``if __name__ == "__main__": main()`` (or ``raise SystemExit(main())``),
+    an optional docstring first; nothing else."""
+    body = [s for s in tree.body if not (isinstance(s, ast.Expr) and isinstance(s.value, ast.Constant))]
+    if len(body) != 2:
+        return False
+    imp, guard = body
+    calls = {"main()", "raise SystemExit(main())"}
+    return (isinstance(imp, ast.ImportFrom) and imp.module == target and [a.name for a in imp.names] == ["main"]
+            and not imp.level and isinstance(guard, ast.If) and ast.unparse(guard.test) == "__name__ == '__main__'"
+            and [ast.unparse(s) for s in guard.body] in ([c] for c in calls) and not guard.orelse)
+
+
+def command_violations(root: Path = ROOT) -> list[str]:
+    bad = []
+    main = root / PKG / "__main__.py"
+    if not _delegates(ast.parse(main.read_text()), ROOT_MAIN):
+        bad.append(f"{PKG}/__main__.py must only call {ROOT_MAIN}.main")
+    for cmd, target in COMMANDS.items():
+        folder = root / PKG / cmd
+        files = sorted(p.name for p in folder.iterdir() if p.is_file() and p.suffix == ".py")
+        if files != ["__init__.py", "__main__.py"]:
+            bad.append(f"{PKG}/{cmd}/ holds {files}, only __init__.py and __main__.py")
+            continue
+        if not _only_docstring(ast.parse((folder / "__init__.py").read_text())):
+            bad.append(f"{PKG}/{cmd}/__init__.py must hold only a docstring (no re-exports)")
+        if not _delegates(ast.parse((folder / "__main__.py").read_text()), target):
+            bad.append(f"{PKG}/{cmd}/__main__.py must only call {target}.main")
+    return bad
+
+
+def upward_imports(root: Path = ROOT) -> list[str]:
+    return [f"{a} ({layer_name(layer_of(a))}) imports {b} ({layer_name(layer_of(b))})"
+            for a, edges in sorted(graph(root).items()) for b in sorted(edges) if layer_of(b) > layer_of(a)]
+
+
+def import_cycle(root: Path = ROOT) -> list[str]:
+    g = graph(root)
     state: dict[str, int] = {}
     stack: list[str] = []
+    found: list[str] = []
 
-    def visit(n):
+    def visit(n: str) -> None:
         state[n] = 1
         stack.append(n)
         for m in sorted(g.get(n, ())):
-            if state.get(m) == 1:
-                pytest.fail("import cycle: " + " -> ".join(stack[stack.index(m):] + [m]))
+            if state.get(m) == 1 and not found:
+                found.append(" -> ".join(stack[stack.index(m):] + [m]))
             if m not in state:
                 visit(m)
         stack.pop()
@@ -114,29 +262,191 @@ def test_no_import_cycle():
     for n in sorted(g):
         if n not in state:
             visit(n)
+    return found
 
 
-def test_the_graph_sees_imports_inside_functions():
-    """The checker itself: __main__ imports the run, and callbacks the report, only inside functions."""
+def _deferred(target: str) -> str | None:
+    return next((d for d in DEFERRED if target == d or target.startswith(d + ".")), None)
+
+
+def imports_inside_functions(root: Path = ROOT) -> tuple[list[str], set[str]]:
+    """(violations, the DEFERRED entries in use)."""
+    srcs = sources(root)
+    known = set(srcs)
+    bad, used = [], set()
+    for name, path in srcs.items():
+        for node, inside in import_nodes(ast.parse(path.read_text(), str(path))):
+            if not inside:
+                continue
+            ts = targets(name, path, node)
+            if ts[0].split(".")[0] in OPTIONAL_HEAVY:
+                continue
+            # the modules reached: the named module, or the sub-modules imported from a package
+            mods = [m for m in {resolve(t, known) for t in ts[1:]} | {resolve(ts[0], known)} if m] \
+                if ts[0].split(".")[0] in (PKG, PLUGINS) else [ts[0]]
+            deep = [m for m in mods if not any(o != m and o.startswith(m + ".") for o in mods)] or mods
+            hits = [_deferred(m) for m in deep]
+            if all(hits):
+                used.update(hits)
+            else:
+                bad.append(f"{path.relative_to(root)}:{node.lineno}: {ast.unparse(node)} inside a function "
+                           "(move it to the module's top, or list it in DEFERRED with the reason)")
+    return bad, used
+
+
+def confinement_violations(root: Path = ROOT) -> tuple[list[str], set[tuple[str, str]]]:
+    """(violations, the CONFINED_EXCEPTIONS in use)."""
+    bad, used = [], set()
+    for name, path in sources(root).items():
+        layer = name.split(".")[1] if name.startswith(PKG + ".") else name.split(".")[0]
+        for node, _ in import_nodes(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                continue
+            for lib in {t.split(".")[0] for t in targets(name, path, node)[:1 if isinstance(node, ast.ImportFrom)
+                                                                              else None]}:
+                owners = CONFINED.get(lib)
+                if owners is None or layer in owners or (name.startswith(PLUGINS) and lib in ("hydra", "omegaconf")):
+                    continue
+                if (name, lib) in CONFINED_EXCEPTIONS:
+                    used.add((name, lib))
+                else:
+                    bad.append(f"{name} imports {lib} (owned by {', '.join(sorted(owners))}; line {node.lineno})")
+    return sorted(set(bad)), used
+
+
+def size_violations(root: Path = ROOT) -> tuple[list[str], set]:
+    """(violations, the BIG_MODULES and BIG_FUNCTIONS entries in use)."""
+    bad, used = [], set()
+    for name, path in sources(root).items():
+        text = path.read_text()
+        n = len(text.splitlines())
+        if n > MAX_MODULE_LINES:
+            (used.add(name) if name in BIG_MODULES else
+             bad.append(f"{name}: {n} lines > {MAX_MODULE_LINES}"))
+
+        def walk(node, prefix):
+            for child in ast.iter_child_nodes(node):
+                if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                    q = f"{prefix}{child.name}"
+                    if not isinstance(child, ast.ClassDef):
+                        length = child.end_lineno - child.lineno + 1
+                        if length > MAX_FUNCTION_LINES:
+                            (used.add((name, q)) if (name, q) in BIG_FUNCTIONS else
+                             bad.append(f"{name}.{q}: {length} lines > {MAX_FUNCTION_LINES}"))
+                    walk(child, q + ".")
+                else:
+                    walk(child, prefix)
+
+        walk(ast.parse(text), "")
+    return bad, used
+
+
+# ---- the tests ---------------------------------------------------------------------------------------
+
+
+def test_no_module_at_the_package_root():
+    assert not root_modules(), f"modules at the package root (move each into its layer's folder): {root_modules()}"
+
+
+def test_each_top_folder_is_a_layer_or_a_command():
+    assert not unknown_folders(), f"folders of {PKG}/ that are neither a layer nor a command: {unknown_folders()}"
+    for name in sources():
+        layer_of(name)
+
+
+def test_command_packages_only_delegate():
+    assert not command_violations(), "\n".join(command_violations())
+
+
+def test_no_import_against_the_layers():
+    assert not upward_imports(), "\n".join(upward_imports())
+
+
+def test_no_import_cycle_hydra_plugins_included():
+    assert not import_cycle(), "import cycle: " + import_cycle()[0] if import_cycle() else ""
+
+
+def test_imports_inside_functions_only_of_optional_or_deferred_modules():
+    bad, used = imports_inside_functions()
+    assert not bad, "\n".join(bad)
+    assert used == set(DEFERRED), f"DEFERRED entries no longer used (remove them): {sorted(set(DEFERRED) - used)}"
+
+
+def test_third_party_libraries_stay_in_their_layer():
+    bad, used = confinement_violations()
+    assert not bad, "\n".join(bad)
+    stale = set(CONFINED_EXCEPTIONS) - used
+    assert not stale, f"CONFINED_EXCEPTIONS no longer needed (remove them): {sorted(stale)}"
+
+
+def test_size_budgets():
+    bad, used = size_violations()
+    assert not bad, "\n".join(bad) + "\n(split it, or list it with the reason)"
+    stale = (set(BIG_MODULES) | set(BIG_FUNCTIONS)) - used
+    assert not stale, f"listed as too big but within the budget now (remove them): {sorted(stale, key=str)}"
+
+
+def test_the_graph_sees_imports_inside_functions_and_hydra_plugins():
     g = graph()
-    assert "puma_bench.run" in g["puma_bench.__main__"]
-    assert "puma_bench.report" in g["puma_bench.callbacks"]
-    assert "puma_bench.backends" in g["puma_bench.run"]
+    assert "puma_bench.dynamics.kernel" in g["puma_bench.problem.problem"]   # inside simulate()
+    assert "puma_bench.report" in g["puma_bench.app.callbacks"]              # inside on_multirun_end()
+    assert "puma_bench.app.study" in g["hydra_plugins.puma_bench_study"]
+    assert not any(PLUGINS in m for edges in (e for n, e in g.items() if n.startswith(PKG)) for m in edges)
+
+
+def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
+    """A copy of the package's sources with ``files`` (path -> text) written over it."""
+    for name, path in sources().items():
+        dest = tmp_path / path.relative_to(ROOT)
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        dest.write_text(path.read_text())
+    for rel, text in files.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(text)
+    return tmp_path
+
+
+@pytest.mark.parametrize("case", ["root_module", "folder", "command", "upward", "cycle", "inside", "confined",
+                                  "size"])
+def test_the_checks_can_fail(tmp_path, case):
+    """Each check on a tree that breaks it (the real tree passes, above)."""
+    core = "puma_bench/core/cores.py"
+    text = (ROOT / core).read_text()
+    broken = {
+        "root_module": ({"puma_bench/stray.py": "x = 1\n"}, root_modules),
+        "folder": ({"puma_bench/misc/thing.py": "x = 1\n"}, unknown_folders),
+        "command": ({"puma_bench/runs/__init__.py": '"""doc"""\nfrom puma_bench.app.runs import main\n'},
+                    command_violations),
+        "upward": ({core: text + "\nfrom puma_bench.app import console\n"}, upward_imports),
+        "cycle": ({"puma_bench/core/a.py": "from . import b\n", "puma_bench/core/b.py": "from . import a\n"},
+                  import_cycle),
+        "inside": ({core: text + "\n\ndef late():\n    from puma_bench.core import paths\n    return paths\n"},
+                   lambda root: imports_inside_functions(root)[0]),
+        "confined": ({core: text + "\nimport hydra\n"}, lambda root: confinement_violations(root)[0]),
+        "size": ({core: text + "\n\ndef long():\n" + "    x = 1\n" * 90}, lambda root: size_violations(root)[0]),
+    }
+    files, check = broken[case]
+    assert check(_tree(tmp_path, files))
 
 
 def test_readme_layout_lists_the_layers():
-    text = (PKG.parent / "README.md").read_text()
+    text = (ROOT / "README.md").read_text()
     layout = text[text.index("## Layout"):]
-    for layer, members in LAYERS:
-        assert f"**{layer}**" in layout, layer
-        for m in members:
-            if m != "puma_bench":
-                assert f"`{m.rstrip('.')}" in layout, m
+    for layer in LAYERS:
+        assert f"`{layer}/`" in layout, layer
+
+
+def test_tests_mirror_the_layers():
+    tests = Path(__file__).parent
+    folders = {p.name for p in tests.iterdir() if p.is_dir() and any(p.glob("test_*.py"))}
+    assert folders <= set(LAYERS), f"test folders that are not layers: {sorted(folders - set(LAYERS))}"
+    names = [p.name for p in tests.rglob("test_*.py")]
+    assert len(names) == len(set(names)), "test file names must be unique (pytest's rootdir-based import)"
 
 
 def test_tests_do_not_import_the_benchmark():
-    for p in Path(__file__).parent.glob("test_*.py"):
+    for p in Path(__file__).parent.rglob("test_*.py"):
         for node in ast.walk(ast.parse(p.read_text())):
             mods = ([a.name for a in node.names] if isinstance(node, ast.Import)
                     else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
-            assert not any(m == "puma_bench.bench" or m.startswith("puma_bench.bench.") for m in mods), p.name
+            assert not any(m.startswith(("puma_bench.bench", "puma_bench.checks.bench")) for m in mods), p.name

@@ -3,6 +3,8 @@
 import shutil
 import subprocess
 import sys
+import tomllib
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -14,6 +16,17 @@ def test_editable_install_finds_the_checkout_conf():
     from puma_bench.core.paths import conf_dir
 
     assert conf_dir() == ROOT / "conf"
+
+
+def _packages_in_the_tree() -> set[str]:
+    dirs = [p.parent for p in (ROOT / "puma_bench").rglob("__init__.py")]
+    dirs += [p.parent for p in (ROOT / "hydra_plugins").rglob("__init__.py")]
+    return {".".join(d.relative_to(ROOT).parts) for d in dirs} | {"puma_bench.conf"}
+
+
+def test_pyproject_lists_every_package():
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    assert listed == _packages_in_the_tree()
 
 
 def test_wheel_ships_conf_and_the_app_runs_from_it(tmp_path):
@@ -28,6 +41,11 @@ def test_wheel_ships_conf_and_the_app_runs_from_it(tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(src),
                     "-w", str(wheels)], check=True, capture_output=True, timeout=300)
     (wheel,) = wheels.glob("puma_bench-*.whl")
+    shipped = set(zipfile.ZipFile(wheel).namelist())
+    tracked = {rel for rel in files if rel.endswith(".py") and rel.startswith(("puma_bench/", "hydra_plugins/"))}
+    assert tracked <= shipped, sorted(tracked - shipped)
+    assert {f"puma_bench/conf/{rel.removeprefix('conf/')}" for rel in files
+            if rel.startswith("conf/") and rel.endswith(".yaml")} <= shipped
     site = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(wheel)],
                    check=True, capture_output=True, timeout=300)

@@ -36,7 +36,6 @@ from .callbacks import print_pending_table, resume_finished
 from .config import ConfigError, validate
 from .console import job_say, shown, slow_step
 from .searchpath import register as _register_backend_configs
-from .study import arm_overrides, register_sweeper
 
 _RANGE = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<a>-?\d+)\.\.(?P<b>-?\d+)$")
 _RANGEISH = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<value>-?\d*\.\.-?\d*)$")
@@ -166,6 +165,8 @@ def check_overrides(overrides: list[str]) -> bool:
             arms = (hydra_cfg.get("sweeper") or {}).get("arms") or {}
         validate(to_plain(OmegaConf.create(plain)))
     if arms:   # the study sweeper (puma_bench.app.study): every arm's configs too
+        from .study import arm_overrides  # after Hydra's plugin scan (tests/test_layers.py, DEFERRED)
+
         for arm in (a for a in arms.values() if a):
             for cfg in _configs_to_check(arm_overrides(arm, overrides)):
                 plain = OmegaConf.to_container(cfg, resolve=False)
@@ -285,6 +286,8 @@ def main(argv: list[str] | None = None) -> None:
     if _MULTIRUN & set(args):  # argparse takes no flag between overrides: put it first
         args = ["--multirun"] + [a for a in args if a not in _MULTIRUN]
     sys.argv = [sys.argv[0]] + args
+    from .study import register_sweeper  # after Hydra's plugin scan (tests/test_layers.py, DEFERRED)
+
     register_sweeper()   # hydra/sweeper=puma_bench, the default (puma_bench.app.study)
     try:
         _app()

@@ -22,7 +22,6 @@ from puma_bench.run.results import remove_stale_tmp
 from .callbacks import report_question
 from .config import ConfigError
 from .folders import FolderError, FolderLock, check_target, create_unique
-from .study import study_question
 
 
 def _n_values(override) -> int:
@@ -91,6 +90,8 @@ def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], F
     if outputs is not None:   # the report's question: Hydra builds the callbacks for a single run too
         question = report_question(outputs.get("compare"), outputs.get("baseline"))
         if str(outputs.get("_target_", "")).endswith("StudyOutputs"):
+            from .study import study_question  # after Hydra's plugin scan (tests/test_layers.py, DEFERRED)
+
             study_question(question)
     if multirun:
         check_launcher(hydra_cfg)
