@@ -9,7 +9,8 @@ anything runs, writes or compiles.
 from __future__ import annotations
 
 import functools
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 import yaml
 

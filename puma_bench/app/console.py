@@ -8,7 +8,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Callable, Iterator
+from collections.abc import Callable, Iterator
 
 #: a step that ends sooner than this (s) prints nothing before it; one that takes longer says so
 SLOW = 1.0

@@ -81,7 +81,7 @@ class FolderLock:
         self.path = self.folder / LOCK
         self._fd: int | None = None
 
-    def acquire(self) -> "FolderLock":
+    def acquire(self) -> FolderLock:
         import fcntl
 
         self.folder.mkdir(parents=True, exist_ok=True)
@@ -103,7 +103,7 @@ class FolderLock:
             os.close(self._fd)   # closing drops the flock; the lock file stays (other holders may open it)
             self._fd = None
 
-    def __enter__(self) -> "FolderLock":
+    def __enter__(self) -> FolderLock:
         return self.acquire()
 
     def __exit__(self, *exc) -> None:

@@ -39,7 +39,8 @@ import sys
 import threading
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 from hydra.core.hydra_config import HydraConfig
 from hydra.core.utils import JobReturn, configure_log, filter_overrides, run_job, setup_globals
@@ -54,7 +55,7 @@ from .console import say
 
 log = logging.getLogger(__name__)
 
-_ACTIVE: "PoolLauncher | None" = None   # the launcher whose jobs a forked worker runs (inherited by fork)
+_ACTIVE: PoolLauncher | None = None   # the launcher whose jobs a forked worker runs (inherited by fork)
 
 
 def jobs_at_once(n_jobs: Any, n_batch: int, cores: int | None = None) -> int:

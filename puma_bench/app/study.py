@@ -16,7 +16,8 @@ import argparse
 import sys
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 import numpy as np
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper

@@ -182,7 +182,7 @@ class ValidityResult:
     settings: dict
     n_front: int
     n_evaluations: int
-    front_unstable: "float | None" = None   # fraction of front points with a nominally unstable joint
+    front_unstable: float | None = None   # fraction of front points with a nominally unstable joint
     tables: dict = field(default_factory=dict)
     reasons: tuple = ()
 
@@ -247,7 +247,7 @@ def _probes(sc: Scenario, scales, robot: str) -> list[tuple[str, np.ndarray]]:
     return out
 
 
-def check_validity(robot: str = "puma560", scenario: "str | Scenario" = "realistic", seed: int = 0,
+def check_validity(robot: str = "puma560", scenario: str | Scenario = "realistic", seed: int = 0,
                    **budget) -> ValidityResult:
     """Run the validity check of ``robot`` x ``scenario`` (names of conf/robot, conf/scenario; or a
     loaded :class:`Scenario`, e.g. a variant made with ``dataclasses.replace``, for that robot).
@@ -499,7 +499,7 @@ def _md_table(df: pd.DataFrame) -> list[str]:
     return lines
 
 
-def validity_section(result: "ValidityResult | None" = None, *, robot: str = "puma560",
+def validity_section(result: ValidityResult | None = None, *, robot: str = "puma560",
                      scenario: str = "realistic", seed: int = 0, level: int = 2, **budget) -> str:
     """A markdown section of a report: the check's verdict and its four tables.
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
+from collections.abc import Mapping
 
 import example_robot_data
 import numpy as np
@@ -40,7 +40,7 @@ def _inertia(mass: float, com, inertia6) -> pin.Inertia:
     return pin.Inertia(mass, np.asarray(com, dtype=float), tensor)
 
 
-def robot_data(robot: "str | Mapping" = "puma560") -> dict:
+def robot_data(robot: str | Mapping = "puma560") -> dict:
     """The robot's parameters: ``conf/robot/<name>.yaml`` as a dict, or a mapping passed through."""
     if isinstance(robot, str):
         return load_group("robot", robot)
@@ -51,7 +51,7 @@ def robot_names() -> list[str]:
     return group_options("robot")
 
 
-def load_robot(robot: "str | Mapping" = "puma560", payload: float = 0.0) -> pin.Model:
+def load_robot(robot: str | Mapping = "puma560", payload: float = 0.0) -> pin.Model:
     """The robot's model with a point mass ``payload`` (kg) at its end-effector frame."""
     data = robot_data(robot)
     source = data.get("source")
@@ -92,7 +92,7 @@ def model_from_urdf(data: Mapping, payload: float = 0.0) -> pin.Model:
     return model
 
 
-def _positive_numbers(value, n: int) -> "np.ndarray | None":
+def _positive_numbers(value, n: int) -> np.ndarray | None:
     """``value`` as n positive finite numbers, or None if it is not that."""
     try:
         out = np.asarray(value, dtype=float)
@@ -101,7 +101,7 @@ def _positive_numbers(value, n: int) -> "np.ndarray | None":
     return out if out.shape == (n,) and np.all(np.isfinite(out) & (out > 0)) else None
 
 
-def torque_limits(robot: "str | Mapping" = "puma560") -> np.ndarray:
+def torque_limits(robot: str | Mapping = "puma560") -> np.ndarray:
     """Symmetric joint torque limits, N m (the config's list, or the URDF's effort limits)."""
     data = robot_data(robot)
     limits = data["torque_limits"]
@@ -114,7 +114,7 @@ def torque_limits(robot: "str | Mapping" = "puma560") -> np.ndarray:
     return out
 
 
-def torque_rate_limits(robot: "str | Mapping" = "puma560") -> "np.ndarray | None":
+def torque_rate_limits(robot: str | Mapping = "puma560") -> np.ndarray | None:
     """Joint torque-rate limits of the robot's drives, N m/s (``torque_rate_limits`` of the robot
     file: n positive numbers), or None where the file gives none or null (no published limit)."""
     data = robot_data(robot)
@@ -175,7 +175,7 @@ def model_from_dh(data: dict, payload: float = 0.0) -> pin.Model:
     return model
 
 
-def joint_friction(robot: "str | Mapping" = "puma560") -> JointFriction:
+def joint_friction(robot: str | Mapping = "puma560") -> JointFriction:
     """Link-side friction of the robot's joints: from motor data (the PUMA 560, as Corke's
     Link.friction) or from the config's ``friction`` block (``from_urdf``: the URDF's damping and
     friction)."""

@@ -9,7 +9,7 @@ hypervolume reference point is left as ``None`` here and resolved by
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 import pinocchio as pin
@@ -71,7 +71,7 @@ def _payload(value, robot: dict) -> float:
     return Num(0)(robot.get("rated_payload"), "robot.rated_payload") if value == "rated" else float(value)
 
 
-def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "str | Mapping" = "puma560") -> Scenario:
+def load_scenario(scenario: str | Mapping | Scenario = "realistic", robot: str | Mapping = "puma560") -> Scenario:
     """Resolve a scenario by name (``conf/scenario/<name>.yaml``), from a config mapping, or pass one through.
 
     ``robot``: a robot name (``conf/robot/<name>.yaml``) or its config mapping.
@@ -132,7 +132,7 @@ def load_scenario(scenario: "str | Mapping | Scenario" = "realistic", robot: "st
     )
 
 
-def _rate_limit(plant: Mapping, control: str, data: dict) -> "np.ndarray | None":
+def _rate_limit(plant: Mapping, control: str, data: dict) -> np.ndarray | None:
     """The drive's torque-rate limit (N m/s) with ``torque_saturation: true`` in a digital loop:
     the robot file's ``torque_rate_limits`` where it has them (the drive's limits are magnitude and
     rate). A continuous-time controller's torque has no period to limit, so none there."""
@@ -141,7 +141,7 @@ def _rate_limit(plant: Mapping, control: str, data: dict) -> "np.ndarray | None"
     return robots.torque_rate_limits(data)
 
 
-def _friction(mode, data: dict) -> "robots.JointFriction | None":
+def _friction(mode, data: dict) -> robots.JointFriction | None:
     """The plant's friction: the robot file's (``true``), none (``false``), or its viscous part only
     (``viscous``: Coulomb friction left out, see conf/scenario/realistic.yaml)."""
     if mode is False:

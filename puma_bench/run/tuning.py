@@ -22,7 +22,8 @@ import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 import yaml
@@ -106,7 +107,7 @@ class TuningProblem:
         return objective
 
     def recorder(self, run_dir, *, algorithm: str, seed: int, experiment: str = "own",
-                 operators: str = "own", backend: str = "own") -> "RunRecorder":
+                 operators: str = "own", backend: str = "own") -> RunRecorder:
         return RunRecorder(self, run_dir, algorithm=algorithm, seed=seed, experiment=experiment,
                            operators=operators, backend=backend)
 

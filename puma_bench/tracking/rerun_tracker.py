@@ -46,7 +46,8 @@ import os
 import uuid
 import warnings
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 import numpy as np
 import pinocchio as pin
@@ -629,7 +630,7 @@ class RerunTracker:
             raise exc from sink_error
         os.replace(self.tmp_path, self.path)
 
-    def __enter__(self) -> "RerunTracker":
+    def __enter__(self) -> RerunTracker:
         return self
 
     def __exit__(self, *exc) -> None:
