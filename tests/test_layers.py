@@ -324,7 +324,7 @@ def size_violations(root: Path = ROOT) -> tuple[list[str], set]:
             (used.add(name) if name in BIG_MODULES else
              bad.append(f"{name}: {n} lines > {MAX_MODULE_LINES}"))
 
-        def walk(node, prefix):
+        def walk(node, prefix, name=name):
             for child in ast.iter_child_nodes(node):
                 if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
                     q = f"{prefix}{child.name}"
@@ -396,7 +396,7 @@ def test_the_graph_sees_imports_inside_functions_and_hydra_plugins():
 
 def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
     """A copy of the package's sources with ``files`` (path -> text) written over it."""
-    for name, path in sources().items():
+    for path in sources().values():
         dest = tmp_path / path.relative_to(ROOT)
         dest.parent.mkdir(parents=True, exist_ok=True)
         dest.write_text(path.read_text())

@@ -50,8 +50,14 @@ def test_wheel_ships_conf_and_the_app_runs_from_it(tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(wheel)],
                    check=True, capture_output=True, timeout=300)
     env = {"PYTHONPATH": str(site), "PATH": "/usr/bin:/bin"}
-    probe = subprocess.run([sys.executable, "-c", "import puma_bench.core.paths as p; print(p.__file__); print(p.conf_dir())"],
-                           capture_output=True, text=True, cwd=tmp_path, env=env, check=True)
+    probe = subprocess.run(
+        [sys.executable, "-c", "import puma_bench.core.paths as p; print(p.__file__); print(p.conf_dir())"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=env,
+        check=True,
+    )
     module_file, conf = probe.stdout.split()
     assert module_file.startswith(str(site)) and conf.startswith(str(site))
     proc = subprocess.run([sys.executable, "-m", "puma_bench", "experiment=paper", "--cfg", "job"],

@@ -9,8 +9,8 @@ anything runs, writes or compiles.
 from __future__ import annotations
 
 import functools
-from typing import Any
 from collections.abc import Mapping
+from typing import Any
 
 import yaml
 

@@ -7,8 +7,8 @@ import contextlib
 import sys
 import threading
 import time
-from pathlib import Path
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 #: a step that ends sooner than this (s) prints nothing before it; one that takes longer says so
 SLOW = 1.0

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
 from typing import Any
-from collections.abc import Mapping
 
 import numpy as np
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
@@ -50,7 +50,7 @@ def study_jobs(params: Mapping[str, Any] | None, arms: Mapping[str, Mapping[str,
     line (the command line wins over both); a job listed by two arms runs once."""
     seen, jobs = set(), []
     base = [f"{k}={v}" for k, v in (params or {}).items()]
-    for name, arm in arms.items():
+    for arm in arms.values():
         if not arm:          # an arm set to null (e.g. by study_smoke) is switched off
             continue
         items = arm_overrides(arm, arguments)
@@ -173,8 +173,10 @@ def write_study_report(paths, out, cfg: Mapping[str, Any], question: Mapping[str
             result = check_validity(robot, scenario)
             pre.append(validity_section(result, level=2))
             if not result.passed:
-                notes[f"{scenario} / {robot}"] = (f"this problem **fails the validity check** (section *Validity of the "
-                                                  f"problem: {robot} x {scenario}*): its results are not evidence")
+                notes[f"{scenario} / {robot}"] = (
+                    f"this problem **fails the validity check** (section *Validity of the "
+                    f"problem: {robot} x {scenario}*): its results are not evidence"
+                )
     fixed = {}
     for robot, scenario in problems:
         try:
@@ -238,8 +240,10 @@ def register_sweeper() -> None:
 def main(argv: list[str] | None = None) -> int:
     """``python -m puma_bench.study [SWEEP] [--out FILE]``: rewrite the study report from a finished
     study folder (its ``multirun.yaml`` gives the study block), without starting or checking a job."""
-    ap = argparse.ArgumentParser(prog="python -m puma_bench.study",
-                                 description="Rewrite the study report from a finished study folder; no run is started.")
+    ap = argparse.ArgumentParser(
+        prog="python -m puma_bench.study",
+        description="Rewrite the study report from a finished study folder; no run is started.",
+    )
     ap.add_argument("sweep", nargs="?", default="experiments/study", help="the study folder [experiments/study]")
     ap.add_argument("--out", default=None, help="the report (default: the study's study.report)")
     ap.add_argument("--baseline", action="append", default=None, metavar="FACTOR=LEVEL",

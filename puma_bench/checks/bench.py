@@ -93,12 +93,14 @@ def section_kernel(args) -> None:
         if n_loop < N:
             print(f"{'':>6}  pin-loop at N={N}: timed on the first {n_loop} individuals (once), "
                   "per-individual cost extrapolated (it is linear in N)")
-    print(f"   kernel/batched: 1 thread / 2 threads; batched/loop: 1 thread; load average {os.getloadavg()[0]:.1f} at end")
+    print(
+        f"   kernel/batched: 1 thread / 2 threads; batched/loop: 1 thread; load average {os.getloadavg()[0]:.1f} at end"
+    )
 
 
 _COMPILE_SNIPPET = (
     "import time; t0 = time.perf_counter(); "
-    "from puma_bench import kernel; t1 = time.perf_counter(); "
+    "from puma_bench.dynamics import kernel; t1 = time.perf_counter(); "
     "cached = kernel.is_compiled_cached(); t2 = time.perf_counter(); "
     "w = kernel.warmup(); print(cached, t1 - t0, t2 - t1, w)"
 )
@@ -259,7 +261,7 @@ def section_e2e(args) -> None:
                 best[python, label] = (python, label, wall, runs, status, mb, ratio)
     print("  ratio sweep wall / kernel beside it"
           + (f", the best of {args.e2e_repeats} sweeps each:" if args.e2e_repeats > 1 else ":"))
-    for python, label, wall, runs, status, mb, ratio in best.values():
+    for python, label, wall, _runs, _status, _mb, ratio in best.values():
         print(f"    {python}: {label:<22} {ratio:5.2f}x ({wall:.1f} s)")
     print(f"  load average {os.getloadavg()[0]:.1f} at end")
 
@@ -277,7 +279,12 @@ def main(argv=None) -> None:
     ap.add_argument("--loop-subset", type=int, default=50, help="individuals timed for the per-individual loop")
     ap.add_argument("--generations", type=int, default=100, help="generations for the optimizer/tracking sections")
     ap.add_argument("--e2e-runs", type=int, default=10, help="seeds of the end-to-end sweep (seed=0..n-1)")
-    ap.add_argument("--e2e-repeats", type=int, default=1, help="sweeps per variant, rounds in alternating order (the best ratio is kept)")
+    ap.add_argument(
+        "--e2e-repeats",
+        type=int,
+        default=1,
+        help="sweeps per variant, rounds in alternating order (the best ratio is kept)",
+    )
     ap.add_argument("--e2e-variants", nargs="+", default=["as typed", "basic", "joblib"],
                     help="launchers of the end-to-end sweep: 'as typed' (the app's), basic, joblib")
     ap.add_argument("--e2e-python", nargs="*", default=[],

@@ -337,8 +337,10 @@ def check_validity(robot: str = "puma560", scenario: str | Scenario = "realistic
             reasons.append(f"dead objective: {objs[j]} spans {span[j]:.3g} rad over the {len(Fs)} non-diverged of "
                            f"{min(T['span_samples'], len(Fr))} random in-box gain vectors (< {T['dead_span']:g} rad)")
         if binding:
-            reasons.append(f"box binding: the best {objs[j]} found, {F[i, j]:.4g} rad, has "
-                           f"{' and '.join(bound_own)} on the box boundary (within {T['boundary_rtol']:g} of the width)")
+            reasons.append(
+                f"box binding: the best {objs[j]} found, {F[i, j]:.4g} rad, has "
+                f"{' and '.join(bound_own)} on the box boundary (within {T['boundary_rtol']:g} of the width)"
+            )
         for what, ch in (("eps halved", ch_eps[j]), ("RK4 substeps doubled", ch_sub[j])):
             if ch > T["sensitivity_rtol"]:
                 reasons.append(f"numerical objective: {objs[j]} on the front changes by {100 * ch:.3g} % with {what} "
@@ -509,10 +511,14 @@ def validity_section(result: ValidityResult | None = None, *, robot: str = "puma
     if result is None:
         result = check_validity(robot, scenario, seed, **budget)
     h = "#" * level
-    out = [f"{h} Validity of the problem: {result.robot} x {result.scenario}", "",
-           ("**PASS**" if result.passed else "**FAIL**") + f" -- {_header(result)}"
-           + (f" (`python -m puma_bench.validity robot={result.robot} scenario={result.scenario} seed={result.seed}`)."),
-           ""]
+    out = [
+        f"{h} Validity of the problem: {result.robot} x {result.scenario}",
+        "",
+        ("**PASS**" if result.passed else "**FAIL**")
+        + f" -- {_header(result)}"
+        + (f" (`python -m puma_bench.validity robot={result.robot} scenario={result.scenario} seed={result.seed}`)."),
+        "",
+    ]
     if not result.passed:
         out += [f"- {r}" for r in result.reasons] + [""]
     for key, df in _display(result).items():
@@ -543,7 +549,9 @@ def parse_args(argv) -> dict:
     if "seed" in kw and kw["seed"] < 0:
         raise ValueError(f"seed must be an integer >= 0, got {kw['seed']}")
     load_settings(**{k: v for k, v in kw.items() if k in BUDGET_KEYS})
-    load_scenario(kw.get("scenario", "realistic"), robot=kw.get("robot", "puma560"))   # e.g. a trajectory the robot lacks
+    load_scenario(
+        kw.get("scenario", "realistic"), robot=kw.get("robot", "puma560")
+    )  # e.g. a trajectory the robot lacks
     return kw
 
 

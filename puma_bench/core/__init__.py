@@ -1,1 +1,2 @@
-"""The lowest layer: paths and config files, the settings and their schemas, provenance, cores, threads and process lifecycle."""
+"""The lowest layer: paths and config files, the settings and their schemas, provenance, cores, threads and
+process lifecycle."""

@@ -20,10 +20,10 @@ from __future__ import annotations
 import difflib
 import math
 import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import PurePath
 from typing import Any
-from collections.abc import Mapping
 
 
 class ConfigError(ValueError):

@@ -20,8 +20,8 @@ it, so results do not depend on the thread count (tested: ``tests/core/test_thre
 from __future__ import annotations
 
 import os
-from typing import Any
 from collections.abc import Mapping
+from typing import Any
 
 from .cores import available_cores
 

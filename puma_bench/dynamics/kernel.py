@@ -48,7 +48,8 @@ returns the seconds it took.
 AVX-512 (opt-in, never required). numba compiles for the host CPU, and LLVM's tuning for AVX-512
 Xeons prefers 256-bit vectors. For 512-bit vectors (measured ~10-20% faster here) set, *before*
 numba is imported, the generic CPU name with the host's features:
-``NUMBA_CPU_NAME=generic NUMBA_CPU_FEATURES=$(python -c "import llvmlite.binding as l; print(l.get_host_cpu_features().flatten())")``
+``NUMBA_CPU_NAME=generic NUMBA_CPU_FEATURES=$(python -c "import llvmlite.binding as l;
+print(l.get_host_cpu_features().flatten())")`` (one line)
 (the cache is keyed on CPU name and features, so both variants coexist; the results agree to
 ~1e-11 relative).
 
@@ -134,7 +135,9 @@ def unsupported_reason(model: pin.Model) -> str | None:
     for i in range(1, model.njoints):
         joint = model.joints[i]
         if _joint_axis(joint) is None:
-            return f"joint {model.names[i]!r} is a {joint.shortname()} (only revolute joints RX/RY/RZ/RevoluteUnaligned)"
+            return (
+                f"joint {model.names[i]!r} is a {joint.shortname()} (only revolute joints RX/RY/RZ/RevoluteUnaligned)"
+            )
         if model.parents[i] != i - 1:
             return f"joint {model.names[i]!r} has parent {model.parents[i]} (only serial chains, parent of i = i-1)"
         if joint.idx_q != i - 1 or joint.idx_v != i - 1:
@@ -343,7 +346,14 @@ def _get3(W, i, l):
 
 @njit(**_INL)
 def _get6(W, i, l):
-    return (W[_u(i + l)], W[_u(i + L + l)], W[_u(i + 2 * L + l)], W[_u(i + 3 * L + l)], W[_u(i + 4 * L + l)], W[_u(i + 5 * L + l)])
+    return (
+        W[_u(i + l)],
+        W[_u(i + L + l)],
+        W[_u(i + 2 * L + l)],
+        W[_u(i + 3 * L + l)],
+        W[_u(i + 4 * L + l)],
+        W[_u(i + 5 * L + l)],
+    )
 
 
 @njit(**_INL)
@@ -354,7 +364,29 @@ def _get9(W, i, l):
 
 @njit(**_INL)
 def _get21(W, i, l):
-    return (W[_u(i + 0 * L + l)], W[_u(i + 1 * L + l)], W[_u(i + 2 * L + l)], W[_u(i + 3 * L + l)], W[_u(i + 4 * L + l)], W[_u(i + 5 * L + l)], W[_u(i + 6 * L + l)], W[_u(i + 7 * L + l)], W[_u(i + 8 * L + l)], W[_u(i + 9 * L + l)], W[_u(i + 10 * L + l)], W[_u(i + 11 * L + l)], W[_u(i + 12 * L + l)], W[_u(i + 13 * L + l)], W[_u(i + 14 * L + l)], W[_u(i + 15 * L + l)], W[_u(i + 16 * L + l)], W[_u(i + 17 * L + l)], W[_u(i + 18 * L + l)], W[_u(i + 19 * L + l)], W[_u(i + 20 * L + l)])
+    return (
+        W[_u(i + 0 * L + l)],
+        W[_u(i + 1 * L + l)],
+        W[_u(i + 2 * L + l)],
+        W[_u(i + 3 * L + l)],
+        W[_u(i + 4 * L + l)],
+        W[_u(i + 5 * L + l)],
+        W[_u(i + 6 * L + l)],
+        W[_u(i + 7 * L + l)],
+        W[_u(i + 8 * L + l)],
+        W[_u(i + 9 * L + l)],
+        W[_u(i + 10 * L + l)],
+        W[_u(i + 11 * L + l)],
+        W[_u(i + 12 * L + l)],
+        W[_u(i + 13 * L + l)],
+        W[_u(i + 14 * L + l)],
+        W[_u(i + 15 * L + l)],
+        W[_u(i + 16 * L + l)],
+        W[_u(i + 17 * L + l)],
+        W[_u(i + 18 * L + l)],
+        W[_u(i + 19 * L + l)],
+        W[_u(i + 20 * L + l)],
+    )
 
 
 # _setN/_getN are written out element by element on purpose (duplicates lists them as a pair): a
@@ -978,7 +1010,9 @@ def closed_loop(scenario: Scenario, X: np.ndarray, *, record: bool = False, num_
     ``X``: validated (N, 2n) gains. Raises ValueError if the scenario's models are not supported.
     """
     if record:
-        raise ValueError("the numba kernel does not record trajectories; use puma_bench.dynamics.simulation.closed_loop")
+        raise ValueError(
+            "the numba kernel does not record trajectories; use puma_bench.dynamics.simulation.closed_loop"
+        )
     reason = _scenario_reason(scenario)
     if reason is not None:
         raise ValueError(f"the numba kernel does not support this scenario: {reason}")

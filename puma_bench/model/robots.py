@@ -8,9 +8,9 @@ stored as ``model.armature``, which Pinocchio's algorithms include.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from collections.abc import Mapping
 
 import example_robot_data
 import numpy as np
@@ -110,7 +110,9 @@ def torque_limits(robot: str | Mapping = "puma560") -> np.ndarray:
         return effort
     out = _positive_numbers(limits, len(effort))
     if out is None:
-        raise ValueError(f"robot.torque_limits must be from_urdf or {len(effort)} positive numbers (N m), got {limits!r}")
+        raise ValueError(
+            f"robot.torque_limits must be from_urdf or {len(effort)} positive numbers (N m), got {limits!r}"
+        )
     return out
 
 

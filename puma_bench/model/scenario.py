@@ -8,8 +8,8 @@ hypervolume reference point is left as ``None`` here and resolved by
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin

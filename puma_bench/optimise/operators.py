@@ -57,8 +57,8 @@ Decisions
 
 from __future__ import annotations
 
-from typing import Any
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from pymoo.core.crossover import Crossover

@@ -9,10 +9,10 @@ itself is :class:`puma_bench.optimise.backends.base.Backend`.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
-from collections.abc import Callable, Mapping
 
 import numpy as np
 

@@ -27,8 +27,14 @@ def check_gains(X, scenario: Scenario, allow_out_of_bounds: bool = False) -> np.
         raw = np.asarray(X)
     except ValueError:   # numpy's own message for a ragged list is about "inhomogeneous shape"
         raw = np.asarray(X, dtype=object)
-    if raw.dtype.kind not in "iuf":   # bool, complex, strings, ragged/object lists: not gains
-        what = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "strings", "O": "a ragged or mixed sequence"}
+    if raw.dtype.kind not in "iuf":  # bool, complex, strings, ragged/object lists: not gains
+        what = {
+            "b": "booleans",
+            "c": "complex numbers",
+            "U": "strings",
+            "S": "strings",
+            "O": "a ragged or mixed sequence",
+        }
         raise ValueError(f"gains must be a rectangular array of real numbers (N, {scenario.n_var}), "
                          f"got {what.get(raw.dtype.kind, raw.dtype)}")
     X = raw.astype(float)

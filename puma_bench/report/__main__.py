@@ -44,8 +44,9 @@ def main(argv=None) -> int:
     for p in a.paths:
         if not p.exists():
             ap.error(f"no such folder: {p}")
-    notes: list[str] = []   # said once the report is written: an error stays the only line
-    try:   # the question the first folder's sweep asked (else conf/config.yaml's), unless the command line says otherwise
+    notes: list[str] = []  # said once the report is written: an error stays the only line
+    # the question the first folder's sweep asked (else conf/config.yaml's), unless the command line says otherwise
+    try:
         question = question_of(a.paths[0], say=notes.append if a.compare is None or a.baseline is None else None)
     except ConfigError as err:
         print(f"puma_bench.report: error: {err}", file=sys.stderr)
@@ -59,7 +60,9 @@ def main(argv=None) -> int:
         return 2
     if a.out is not None:
         anc = next((q for q in [a.out.absolute(), *a.out.absolute().parents] if q.exists()), None)
-        if anc is not None and (anc == a.out.absolute() and anc.is_dir() or anc != a.out.absolute() and not anc.is_dir()):
+        if anc is not None and (
+            anc == a.out.absolute() and anc.is_dir() or anc != a.out.absolute() and not anc.is_dir()
+        ):
             print(f"puma_bench.report: error: --out {a.out}: {anc} is "
                   f"{'a folder' if anc.is_dir() else 'a file, not a folder'}; give a markdown file path",
                   file=sys.stderr)

@@ -278,7 +278,7 @@ def _compare_factor(sec: Section, factor: str, opts: Options, R) -> None:
         for a, b in pairs:
             ga, gb = by_level[a], by_level[b]
             budget = min(x.run.n_evals for x in ga + gb)
-            for name, (_, hib) in COMPARED.items():
+            for name in COMPARED:
                 xa = np.array([_indicator_at(x, name, budget, R) for x in ga])
                 xb = np.array([_indicator_at(x, name, budget, R) for x in gb])
                 xa, xb = xa[np.isfinite(xa)], xb[np.isfinite(xb)]
@@ -368,7 +368,10 @@ def long_table(sections) -> tuple[pd.DataFrame, int]:
                 ("n_nondominated_archive", n, "final", res.n_nd_archive, 0.0),
             ]
             if r.wall_time:
-                items += [("wall_time_s", n, "final", r.wall_time, 0.0), ("evals_per_s", n, "final", res.evals_per_s, 0.0)]
+                items += [
+                    ("wall_time_s", n, "final", r.wall_time, 0.0),
+                    ("evals_per_s", n, "final", res.evals_per_s, 0.0),
+                ]
             for name, b, label, v, se in items:
                 if v is None or not np.isfinite(v) or not np.isfinite(se):
                     dropped += 1

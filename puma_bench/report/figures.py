@@ -72,7 +72,8 @@ def drawing(workers: int):
 
     The workers are forked, so they start at once with matplotlib already imported and never re-run a
     user's script (spawn would); only when :func:`puma_bench.core.lifecycle.fork_is_safe`, else the figures are
-    drawn here (as when the fork fails). A worker exits when this process dies (:func:`puma_bench.core.lifecycle.watch_parent`),
+    drawn here (as when the fork fails). A worker exits when this process dies
+    (:func:`puma_bench.core.lifecycle.watch_parent`),
     so none outlives it holding an inherited file lock. Other threads started by libraries (BLAS pools,
     rerun's) are not touched by a child that only draws with matplotlib."""
     outer = _POOL.get()
@@ -155,7 +156,9 @@ def box_hv(sec, path: Path) -> Path:
         ax.boxplot(data, showmeans=True, showfliers=False)
         ax.set_xticks(range(1, len(keys) + 1), labels, rotation=35, ha="right", fontsize=7)
         for j, d in enumerate(data):
-            ax.scatter(np.full(len(d), j + 1) + np.linspace(-0.12, 0.12, len(d)), d, s=8, color="k", alpha=0.5, zorder=3)
+            ax.scatter(
+                np.full(len(d), j + 1) + np.linspace(-0.12, 0.12, len(d)), d, s=8, color="k", alpha=0.5, zorder=3
+            )
         ax.set_title(title, fontsize=10)
         ax.set_ylabel(f"{title.split(' (')[0]}, normalised (ref {sec.norm.reference})", fontsize=8)
         ax.grid(alpha=0.3, axis="y")
@@ -178,8 +181,10 @@ def ecdf_plot(sec, path: Path) -> Path | None:
     ax.set_xlabel("evaluations")
     ax.set_ylabel("fraction of (run, target) pairs reached")
     fr = ", ".join(f"{t / sec.hv_best:g}" for t in sec.targets)
-    ax.set_title(f"{sec.name}: ECDF of evaluations to reach HV targets\n(targets = {fr} x best archive HV {sec.hv_best:.4f})",
-                 fontsize=9)
+    ax.set_title(
+        f"{sec.name}: ECDF of evaluations to reach HV targets\n(targets = {fr} x best archive HV {sec.hv_best:.4f})",
+        fontsize=9,
+    )
     ax.legend(fontsize=7, loc="upper left")
     ax.grid(alpha=0.3)
     return _save(fig, path)
@@ -206,7 +211,8 @@ def parallel_coordinates(sec, path: Path, max_lines: int = 1500) -> Path:
     ax.set_xticks(x, names)
     ax.set_ylabel("normalised IAE (0 = ideal, 1 = nadir of pooled front)")
     ax.set_title(f"{sec.name}: pooled reference front ({len(norm.front)} points"
-                 f"{', %d drawn' % max_lines if len(norm.front) > max_lines else ''}) and best compromises", fontsize=9)
+                 f"{f', {int(max_lines)} drawn' if len(norm.front) > max_lines else ''}) and best compromises",
+                 fontsize=9)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     return _save(fig, path)

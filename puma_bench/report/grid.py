@@ -127,7 +127,7 @@ def winner_sentences(df: pd.DataFrame) -> list[str]:
         cells = {}
         for _, r in g.iterrows():
             cells.setdefault((r["pop_size"], r["n_gen"]), {})[r["indicator"]] = _verdict(r)
-        def where(ind, verdict):
+        def where(ind, verdict, cells=cells):
             return [f"{p}×{n}" for (p, n), v in sorted(cells.items()) if v.get(ind) == verdict]
         parts = []
         for ind, label in INDICATORS.items():
@@ -142,7 +142,8 @@ def winner_sentences(df: pd.DataFrame) -> list[str]:
                if {v.get("hv_archive"), v.get("hv_population")} == {"win", "loss"}]
         s = f"- **{prob}, {algo} ({backend})**: " + "; ".join(parts) + "."
         if dis:
-            s += f" The two indicators disagree (one a significant win, the other a significant loss) in {', '.join(dis)}."
+            s += (" The two indicators disagree (one a significant win, the other a significant loss) in "
+                  f"{', '.join(dis)}.")
         out.append(s)
     return out
 

@@ -155,7 +155,9 @@ def load_run(d: Path) -> Run | Skipped:
     err = _error_message(d)
     sfile = d / schema.SUMMARY
     if not sfile.is_file():
-        return Skipped(d, "failed (error.json, no summary.json)" if err else "no summary.json (running, killed or failed)", err)
+        return Skipped(
+            d, "failed (error.json, no summary.json)" if err else "no summary.json (running, killed or failed)", err
+        )
     try:
         summary = results.read_json(sfile)
     except (OSError, ValueError) as exc:

@@ -26,7 +26,18 @@ from .indicators import REFERENCE
 from .loading import load_runs
 from .suite import problem_count
 
-REPORT_PACKAGES = ("puma-bench", "numpy", "scipy", "pandas", "pyarrow", "pymoo", "moocore", "matplotlib", "numba", "pin")
+REPORT_PACKAGES = (
+    "puma-bench",
+    "numpy",
+    "scipy",
+    "pandas",
+    "pyarrow",
+    "pymoo",
+    "moocore",
+    "matplotlib",
+    "numba",
+    "pin",
+)
 
 
 # ------------------------------------------------------------------------------------------ format
@@ -143,13 +154,15 @@ def _section_md(sec, files_dir: Path, rel: str, opts, timings: dict) -> list[str
         return L
     # ---------------- normalisation
     L.append("### Normalisation\n")
-    L.append(f"{len(sec.results)} complete runs; {norm.n_pooled} finite objective vectors pooled (archives + final "
-             f"populations, diverged members excluded); the pooled non-dominated reference front has "
-             f"**{len(norm.front)}** points (in the kept objectives). Objectives are normalised to "
-             f"z = (f − ideal) / (nadir − ideal) with the front's ideal and nadir below; the HV reference point is "
-             f"**{norm.reference} in every kept objective** (HV ∈ [0, {norm.reference}^{norm.k} = {norm.box_volume:.6g}]). "
-             f"An objective whose range on the front is ≤ max({norm.atol:g}, {norm.rtol:g} × max(|ideal|, |nadir|)) "
-             f"is degenerate and left out of every indicator.\n")
+    L.append(
+        f"{len(sec.results)} complete runs; {norm.n_pooled} finite objective vectors pooled (archives + final "
+        f"populations, diverged members excluded); the pooled non-dominated reference front has "
+        f"**{len(norm.front)}** points (in the kept objectives). Objectives are normalised to "
+        f"z = (f − ideal) / (nadir − ideal) with the front's ideal and nadir below; the HV reference point is "
+        f"**{norm.reference} in every kept objective** (HV ∈ [0, {norm.reference}^{norm.k} = {norm.box_volume:.6g}]). "
+        f"An objective whose range on the front is ≤ max({norm.atol:g}, {norm.rtol:g} × max(|ideal|, |nadir|)) "
+        f"is degenerate and left out of every indicator.\n"
+    )
     rows = []
     for j, name in enumerate(norm.objective_names):
         rows.append([name, f(norm.ideal[j], 8), f(norm.nadir[j], 8), f(norm.nadir[j] - norm.ideal[j], 4),
@@ -168,12 +181,18 @@ def _section_md(sec, files_dir: Path, rel: str, opts, timings: dict) -> list[str
                  f"{opts.mc_seed}, the same samples for every run of the section (common random numbers); "
                  f"HV = {norm.box_volume:.6g} × fraction dominated. Standard error of a final archive HV: median "
                  f"{f(np.median(ses), 3)}, max {f(max(ses), 3)}.\n")
-    L.append("IGD+ (pymoo IGDPlus) against the pooled reference front in normalised coordinates"
-             + (f" (a seeded uniform subset of {sec.igd_ref_size} of its {len(norm.front)} points)" if sec.igd_ref_size < len(norm.front) else "")
-             + ". Archive HV/IGD+ use archive.parquet, which keeps every row that ever entered the run's archive "
-               "(with `dominated_at` once a later solution dominated it); the archive at budget b is built from "
-               "the rows with found_at ≤ b, exact for HV and IGD+ (dominated rows change neither). Files "
-               "without `dominated_at` hold only the final archive: their budgets give a lower bound.\n")
+    L.append(
+        "IGD+ (pymoo IGDPlus) against the pooled reference front in normalised coordinates"
+        + (
+            f" (a seeded uniform subset of {sec.igd_ref_size} of its {len(norm.front)} points)"
+            if sec.igd_ref_size < len(norm.front)
+            else ""
+        )
+        + ". Archive HV/IGD+ use archive.parquet, which keeps every row that ever entered the run's archive "
+        "(with `dominated_at` once a later solution dominated it); the archive at budget b is built from "
+        "the rows with found_at ≤ b, exact for HV and IGD+ (dominated rows change neither). Files "
+        "without `dominated_at` hold only the final archive: their budgets give a lower bound.\n"
+    )
     c = sec.counts
     L.append(f"Filtered before any indicator: {c.get('archive_nonfinite', 0)} non-finite archive rows, "
              f"{c.get('population_nonfinite', 0)} non-finite population rows, {c.get('population_diverged', 0)} "
@@ -183,26 +202,47 @@ def _section_md(sec, files_dir: Path, rel: str, opts, timings: dict) -> list[str
     L.append("### Final quality per group\n")
     L.append(f"Group = {' × '.join(sec.group_by)}. HV: higher is better; IGD+: lower is better. "
              "Archive indicators at each run's full budget.\n")
-    for attr, label, hib in (("hv_archive", "archive HV", True), ("hv_population", "final population HV", True),
-                             ("igd_plus_archive", "archive IGD+", False), ("igd_plus_population", "final population IGD+", False)):
+    for attr, label, hib in (
+        ("hv_archive", "archive HV", True),
+        ("hv_population", "final population HV", True),
+        ("igd_plus_archive", "archive IGD+", False),
+        ("igd_plus_population", "final population IGD+", False),
+    ):
         rows = []
         for key, members in sec.groups.items():
             d = st.describe([getattr(m, attr) for m in members], hib)
             if d["n"] == 0:
                 rows.append([sec.group_label(key), 0] + ["n/a"] * 5)
                 continue
-            rows.append([sec.group_label(key), d["n"], f(d["median"]), f"[{f(d['q1'])}, {f(d['q3'])}] ({f(d['iqr'], 3)})",
-                         f"{f(d['mean'])} ± {f(d['std'], 3)}", f(d["best"]), f(d["worst"])])
+            rows.append(
+                [
+                    sec.group_label(key),
+                    d["n"],
+                    f(d["median"]),
+                    f"[{f(d['q1'])}, {f(d['q3'])}] ({f(d['iqr'], 3)})",
+                    f"{f(d['mean'])} ± {f(d['std'], 3)}",
+                    f(d["best"]),
+                    f(d["worst"]),
+                ]
+            )
         L.append(f"**{label}**\n")
         L.append(table(["group", "n", "median", "IQR [q1, q3] (width)", "mean ± std", "best", "worst"], rows))
     rows = []
     for key, members in sec.groups.items():
         wt = [m.run.wall_time for m in members if m.run.wall_time]
         eps = [m.evals_per_s for m in members if m.evals_per_s]
-        rows.append([sec.group_label(key), len(members), int(np.median([m.run.n_evals for m in members])),
-                     f(np.median([m.n_nd_population for m in members]), 4), f(np.median([m.n_nd_archive for m in members]), 5),
-                     f(np.median(wt), 4) if wt else "n/a", f"{f(np.mean(wt), 4)} ± {f(np.std(wt, ddof=1) if len(wt) > 1 else 0, 3)}" if wt else "n/a",
-                     f(np.median(eps), 4) if eps else "n/a"])
+        rows.append(
+            [
+                sec.group_label(key),
+                len(members),
+                int(np.median([m.run.n_evals for m in members])),
+                f(np.median([m.n_nd_population for m in members]), 4),
+                f(np.median([m.n_nd_archive for m in members]), 5),
+                f(np.median(wt), 4) if wt else "n/a",
+                f"{f(np.mean(wt), 4)} ± {f(np.std(wt, ddof=1) if len(wt) > 1 else 0, 3)}" if wt else "n/a",
+                f(np.median(eps), 4) if eps else "n/a",
+            ]
+        )
     L.append("**Size and cost** (medians over runs)\n")
     L.append(table(["group", "n", "evaluations", "non-dominated in final pop.", "archive size (non-dominated)",
                     "wall time / run (s)", "mean ± std (s)", "evaluations / s"], rows))
@@ -239,13 +279,15 @@ def _section_md(sec, files_dir: Path, rel: str, opts, timings: dict) -> list[str
     if not sec.comparisons:
         L.append(f"No pair of groups differs only in {', '.join(f'`{x}`' for x in opts.compare)} in this section.\n")
     else:
-        L.append(f"Two-sided Wilcoxon rank-sum (`scipy.stats.mannwhitneyu(..., alternative='two-sided')`), Holm "
-                 f"correction over all tests of the whole report ({sum(c.tested for c in sec.comparisons)} of them in this "
-                 f"section; the total is in the notes at the end), A12 = P(A > B) + ½P(A = B) on the indicator "
-                 f"(magnitude on max(A12, 1 − A12): negligible < 0.56 ≤ small < 0.64 ≤ medium < 0.71 ≤ large). "
-                 f"Mark for A at α = {opts.alpha} after Holm: ▲ A better, ▼ A worse, = no significant difference. "
-                 f"Groups with fewer than {opts.min_runs} runs are not tested. Budget = the smaller budget of the two groups "
-                 "(archive at equal evaluations).\n")
+        L.append(
+            f"Two-sided Wilcoxon rank-sum (`scipy.stats.mannwhitneyu(..., alternative='two-sided')`), Holm "
+            f"correction over all tests of the whole report ({sum(c.tested for c in sec.comparisons)} of them in this "
+            f"section; the total is in the notes at the end), A12 = P(A > B) + ½P(A = B) on the indicator "
+            f"(magnitude on max(A12, 1 − A12): negligible < 0.56 ≤ small < 0.64 ≤ medium < 0.71 ≤ large). "
+            f"Mark for A at α = {opts.alpha} after Holm: ▲ A better, ▼ A worse, = no significant difference. "
+            f"Groups with fewer than {opts.min_runs} runs are not tested. Budget = the smaller budget of the two "
+            "groups (archive at equal evaluations).\n"
+        )
         rows = []
         for c in sec.comparisons:
             name = an.COMPARED[c.indicator][0]
@@ -293,8 +335,10 @@ def _section_md(sec, files_dir: Path, rel: str, opts, timings: dict) -> list[str
              f"![parallel coordinates]({rel}/{p.name})\n")
     p, rho = fg.spearman_heatmap(sec, files_dir / f"{sec.slug}_spearman.png")
     if p:
-        L.append(f"Spearman rank correlation of the kept objectives over the pooled front ({len(norm.front)} points).\n\n"
-                 f"![objective correlation]({rel}/{p.name})\n")
+        L.append(
+            f"Spearman rank correlation of the kept objectives over the pooled front ({len(norm.front)} points).\n\n"
+            f"![objective correlation]({rel}/{p.name})\n"
+        )
     timings["figures"] = timings.get("figures", 0.0) + time.perf_counter() - t0
     t0 = time.perf_counter()
     L += _best_run_md(sec, files_dir, rel, opts)
@@ -310,7 +354,12 @@ def _grid_summary(sec, opts) -> list[str]:
     L = []
     for factor in opts.compare:
         comps = [c for c in sec.comparisons if c.factor == factor and c.indicator == "hv_archive"]
-        if not comps or factor in ("pop_size", "n_gen") or "pop_size" not in sec.group_by or "n_gen" not in sec.group_by:
+        if (
+            not comps
+            or factor in ("pop_size", "n_gen")
+            or "pop_size" not in sec.group_by
+            or "n_gen" not in sec.group_by
+        ):
             continue
         L.append(f"### Where each `{factor}` wins (archive HV, pop_size × n_gen)\n")
         L.append("Each cell: A vs B mark after Holm (▲ A better, ▼ B better, = tie, · not tested) and A12.\n")
@@ -326,9 +375,17 @@ def _grid_summary(sec, opts) -> list[str]:
                 row = [f"pop {pz}"]
                 for g in gens:
                     here = [c for c in cs if c.cell["pop_size"] == pz and c.cell["n_gen"] == g]
-                    row.append("<br>".join(
-                        (f"{c.level_a} vs {c.level_b}: {c.mark} ({c.a12:.2f})" if c.tested else f"{c.level_a} vs {c.level_b}: ·")
-                        for c in here) or "—")
+                    row.append(
+                        "<br>".join(
+                            (
+                                f"{c.level_a} vs {c.level_b}: {c.mark} ({c.a12:.2f})"
+                                if c.tested
+                                else f"{c.level_a} vs {c.level_b}: ·"
+                            )
+                            for c in here
+                        )
+                        or "—"
+                    )
                 rows.append(row)
             L.append(f"**{', '.join(f'{k}={v}' for k, v in zip(rest, bkey))}**\n")
             L.append(table(["pop \\ gens"] + [f"{g} gen" for g in gens], rows))
@@ -461,20 +518,30 @@ def _suite_md(cells, sections, files_dir: Path, rel: str, opts) -> list[str]:
         rows = []
         for j, lv in enumerate(sc.levels):
             t = sc.tally[lv]
-            rows.append([f"`{lv}`", f"{sc.avg_ranks[j]:.3f}", int((sc.ranks[:, j] == 1).sum()),
-                         f"{t['wins']} / {t['ties']} / {t['losses']}" + (f" ({t['untested']} not tested)" if t["untested"] else "")])
+            rows.append(
+                [
+                    f"`{lv}`",
+                    f"{sc.avg_ranks[j]:.3f}",
+                    int((sc.ranks[:, j] == 1).sum()),
+                    f"{t['wins']} / {t['ties']} / {t['losses']}"
+                    + (f" ({t['untested']} not tested)" if t["untested"] else ""),
+                ]
+            )
         L.append(table(["variant", "average rank", "problems ranked first", "wins ▲ / ties = / losses ▼"], rows))
         L.append("Wins / ties / losses: over the problems, the variant's marks in the per-problem pairwise rank-sum "
                  "tests on archive HV (Holm-corrected over the whole report, see each problem's section); a variant "
                  f"meets each of the other {k - 1} variant(s) once per problem.\n")
         # omnibus and post hoc
         if sc.test == "wilcoxon":
-            L.append(f"**Test over problems** (blocks = problems, {sc.n_problems} of them): with exactly two variants the "
-                     "Friedman test does not apply, so this is the **two-sided Wilcoxon signed-rank test** on the "
-                     f"paired per-problem medians (`scipy.stats.wilcoxon(a, b, alternative='two-sided')`): "
-                     f"W = {sc.statistic:g}, p = {fp(sc.pvalue)}" + (f" ({sc.reason})" if sc.reason else "") +
-                     f". It is also the only post-hoc pair. With {sc.n_problems} problems the smallest two-sided "
-                     f"p it can give is {fp(2.0 / 2 ** sc.n_problems)}.\n")
+            L.append(
+                f"**Test over problems** (blocks = problems, {sc.n_problems} of them): with exactly two variants the "
+                "Friedman test does not apply, so this is the **two-sided Wilcoxon signed-rank test** on the "
+                f"paired per-problem medians (`scipy.stats.wilcoxon(a, b, alternative='two-sided')`): "
+                f"W = {sc.statistic:g}, p = {fp(sc.pvalue)}"
+                + (f" ({sc.reason})" if sc.reason else "")
+                + f". It is also the only post-hoc pair. With {sc.n_problems} problems the smallest two-sided "
+                f"p it can give is {fp(2.0 / 2**sc.n_problems)}.\n"
+            )
         else:
             L.append(f"**Friedman test over problems** (blocks = problems, {sc.n_problems} of them, "
                      f"`scipy.stats.friedmanchisquare`): χ² = {sc.statistic:.3f}, p = {fp(sc.pvalue)}"
@@ -489,7 +556,9 @@ def _suite_md(cells, sections, files_dir: Path, rel: str, opts) -> list[str]:
                  f"α = {opts.alpha}.\n")
         L.append(table(["A vs B", "problems", "median of (HV A − HV B)", "W", "p", "p (Holm)", "mark / note"], rows))
         # problem x variant table
-        allpairs = sorted({pr for m in sc.marks for pr in m}, key=lambda pr: (sc.levels.index(pr[0]), sc.levels.index(pr[1])))
+        allpairs = sorted(
+            {pr for m in sc.marks for pr in m}, key=lambda pr: (sc.levels.index(pr[0]), sc.levels.index(pr[1]))
+        )
         rows = []
         for i, prob in enumerate(sc.problems):
             best = np.max(sc.medians[i])
@@ -498,11 +567,15 @@ def _suite_md(cells, sections, files_dir: Path, rel: str, opts) -> list[str]:
                 v = f(sc.medians[i, j])
                 cells_.append(f"**{v}** (1)" if sc.medians[i, j] == best else f"{v} ({sc.ranks[i, j]:g})")
             marks = [sc.marks[i].get(pr, "—") for pr in allpairs]
-            rows.append([f"`{prob}`", sc.budgets[i], *[f"{c} · n={sc.n_runs[i, j]}" for j, c in enumerate(cells_)], *marks])
+            rows.append(
+                [f"`{prob}`", sc.budgets[i], *[f"{c} · n={sc.n_runs[i, j]}" for j, c in enumerate(cells_)], *marks]
+            )
         rows.append(["**average rank**", "", *[f"**{x:.2f}**" for x in sc.avg_ranks], *["" for _ in allpairs]])
-        L.append("**Median final archive HV per problem** (rank in brackets, best in bold; budget = equal evaluations). "
-                 "Mark columns: the problem's own pairwise rank-sum test of A vs B on archive HV "
-                 "(▲ A better, ▼ A worse, = no significant difference, · not tested).\n")
+        L.append(
+            "**Median final archive HV per problem** (rank in brackets, best in bold; budget = equal evaluations). "
+            "Mark columns: the problem's own pairwise rank-sum test of A vs B on archive HV "
+            "(▲ A better, ▼ A worse, = no significant difference, · not tested).\n"
+        )
         L.append(table(["problem", "budget", *[f"`{lv}`" for lv in sc.levels],
                         *[f"`{a}` vs `{b}`" for a, b in allpairs]], rows))
         # aggregated ECDF
@@ -519,7 +592,9 @@ def _suite_md(cells, sections, files_dir: Path, rel: str, opts) -> list[str]:
                    "evaluation); final = fraction reached by the end.\n")
         rows = [[f"`{lv}`", sc.ecdf_total[lv], len(sc.ecdf_hits[lv]), f"{sc.ecdf_area(lv):.4f}",
                  f"{sc.ecdf_final(lv):.4f}"] for lv in sc.levels]
-        L.append(table(["variant", "(run, target, problem) triples", "reached", "ECDF area (log x)", "ECDF final"], rows))
+        L.append(
+            table(["variant", "(run, target, problem) triples", "reached", "ECDF area (log x)", "ECDF final"], rows)
+        )
         png = fg.suite_ecdf(sc, files_dir / f"suite_ecdf_{slug}.png",
                             f"suite ({sc.n_problems} problems, {_cell_text(sc.cell)}): aggregated ECDF of "
                             f"{unit} to reach HV targets")
@@ -550,7 +625,12 @@ def _footer(sections, runs, command: str, opts, commit: str | None) -> list[str]
     cmds = sorted({str(r.summary.get("command")) for r in runs if r.summary.get("command")})
     if cmds:
         L.append(f"Commands that produced the runs ({len(cmds)} distinct):\n")
-        L.append("```\n" + "\n".join(cmds[:200]) + ("\n... and %d more" % (len(cmds) - 200) if len(cmds) > 200 else "") + "\n```\n")
+        L.append(
+            "```\n"
+            + "\n".join(cmds[:200])
+            + (f"\n... and {len(cmds) - 200} more" if len(cmds) > 200 else "")
+            + "\n```\n"
+        )
     return L
 
 
@@ -596,7 +676,11 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
         raise ValueError("the grid view compares each operator family with a baseline family: give "
                          "baseline={'operators': LEVEL}")
     if command is None:
-        command = "python -m puma_bench.report " + " ".join(shlex.quote(str(p)) for p in paths) + f" --out {shlex.quote(str(out))}"
+        command = (
+            "python -m puma_bench.report "
+            + " ".join(shlex.quote(str(p)) for p in paths)
+            + f" --out {shlex.quote(str(out))}"
+        )
         if tuple(compare) != ("operators",):
             command += " --compare " + ",".join(compare)
         if hv_method != "auto":
@@ -624,9 +708,27 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
         fixed_rows = _fixed_rows(sections, fixed_baselines or {})
         if fixed_rows:
             first.append("## Fixed-point baselines (HV on each section's common normalisation)\n")
-            first.append(table(["problem", "baseline", "HV (one point)", "best run's archive HV", "runs whose archive HV "
-                                "exceeds it"], [[r["problem"], r["algorithm"], f(r["value"]), f(r["best"]),
-                                                f"{r['beaten_by']} of {r['n_runs']}"] for r in fixed_rows]))
+            first.append(
+                table(
+                    [
+                        "problem",
+                        "baseline",
+                        "HV (one point)",
+                        "best run's archive HV",
+                        "runs whose archive HV exceeds it",
+                    ],
+                    [
+                        [
+                            r["problem"],
+                            r["algorithm"],
+                            f(r["value"]),
+                            f(r["best"]),
+                            f"{r['beaten_by']} of {r['n_runs']}",
+                        ]
+                        for r in fixed_rows
+                    ],
+                )
+            )
         if grid:
             grid_df = gr.grid_table(sections, baseline=opts.baseline["operators"],  # rows numbered from 0
                                     margin=equivalence_margin, min_runs=min_runs)
@@ -672,9 +774,13 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
         H.append(f"- **Suite**: {suite_headline(top)[:-1]} (details: *Suite summary across problems*).")
     H.append("")
     H.append("## Runs\n")
-    H.append(f"{len(runs) + len(skipped)} run folders found, **{len(runs)} complete** and used, "
-             f"**{len(skipped)} left out** (incomplete, failed, or a duplicate of a run already counted). Sections (never pooled): "
-             + (", ".join(f"`{s.name}` ({len(s.results)} runs)" for s in sections) or "none") + ".\n")
+    H.append(
+        f"{len(runs) + len(skipped)} run folders found, **{len(runs)} complete** and used, "
+        f"**{len(skipped)} left out** (incomplete, failed, or a duplicate of a run already counted). "
+        "Sections (never pooled): "
+        + (", ".join(f"`{s.name}` ({len(s.results)} runs)" for s in sections) or "none")
+        + ".\n"
+    )
     if skipped:
         H.append(table(["run folder", "reason", "error.json"],
                        [[f"`{s.path}`", s.reason, s.error or "—"] for s in skipped]))
@@ -734,12 +840,24 @@ def _grid_md(df, files_dir: Path, rel: str, margin: float) -> list[str]:
                 L.append(f"![A12 grid {fam} {ind}]({rel}/{name})\n")
     rows = []
     for _, r in df.iterrows():
-        rows.append([r["problem"], r["algorithm"], r["family"], f"{r['pop_size']}×{r['n_gen']}", r["evaluations"],
-                     gr.INDICATORS[r["indicator"]], f"{r['n_a']}/{r['n_b']}", f(r["median_a"]), f(r["median_b"]),
-                     f"{r['a12']:.2f}" + (f" [{r['a12_lo']:.2f}, {r['a12_hi']:.2f}]" if np.isfinite(r["a12_lo"]) else ""),
-                     fp(r["p_holm"]) if np.isfinite(r["p_holm"]) else "not tested", r["mark"],
-                     ("yes" if r["equivalent"] else "no") + (f" (p {fp(r['tost_p'])})" if np.isfinite(r["tost_p"]) else ""),
-                     (f"{r['vs_random_a12']:.2f} {r['vs_random_mark']}" if np.isfinite(r["vs_random_a12"]) else "—")])
+        rows.append(
+            [
+                r["problem"],
+                r["algorithm"],
+                r["family"],
+                f"{r['pop_size']}×{r['n_gen']}",
+                r["evaluations"],
+                gr.INDICATORS[r["indicator"]],
+                f"{r['n_a']}/{r['n_b']}",
+                f(r["median_a"]),
+                f(r["median_b"]),
+                f"{r['a12']:.2f}" + (f" [{r['a12_lo']:.2f}, {r['a12_hi']:.2f}]" if np.isfinite(r["a12_lo"]) else ""),
+                fp(r["p_holm"]) if np.isfinite(r["p_holm"]) else "not tested",
+                r["mark"],
+                ("yes" if r["equivalent"] else "no") + (f" (p {fp(r['tost_p'])})" if np.isfinite(r["tost_p"]) else ""),
+                (f"{r['vs_random_a12']:.2f} {r['vs_random_mark']}" if np.isfinite(r["vs_random_a12"]) else "—"),
+            ]
+        )
     L.append(table(["problem", "algorithm", "family", "cell", "evals", "indicator", "n", "median", "median base",
                     "A12 [95% CI]", "Holm p", "", "TOST equiv.", "A12 vs random"], rows))
     return L

@@ -153,7 +153,8 @@ def verify_files(run_dir: Path, summary: dict[str, Any]) -> str | None:
         except OSError as exc:
             return f"{name}: {exc.strerror or exc.__class__.__name__}"
         if not isinstance(want, dict) or got["size"] != want.get("size"):
-            return f"{name}: {got['size']} bytes, summary.json records {want.get('size') if isinstance(want, dict) else want}"
+            recorded = want.get("size") if isinstance(want, dict) else want
+            return f"{name}: {got['size']} bytes, summary.json records {recorded}"
         if got["sha256"] != want.get("sha256"):
             return f"{name}: SHA-256 differs from summary.json"
     return None
@@ -232,7 +233,9 @@ def _validate(df: pd.DataFrame, table: str, n_joints: int) -> None:
     if neg:
         raise ValueError(f"{table}: negative IAE in {neg[:4]} (an integrated absolute error is >= 0)")
     if table == schema.HISTORY and df["generation"].duplicated().any():
-        raise ValueError(f"{table}: duplicate generations {sorted(set(df['generation'][df['generation'].duplicated()]))[:5]}")
+        raise ValueError(
+            f"{table}: duplicate generations {sorted(set(df['generation'][df['generation'].duplicated()]))[:5]}"
+        )
     if table == schema.ARCHIVE and df[list(want)].duplicated().any():
         raise ValueError(f"{table}: {int(df[list(want)].duplicated().sum())} duplicate rows")
 
@@ -330,10 +333,14 @@ def _verify(run_dir: Path) -> tuple[str, str, dict | None]:
             return "corrupt", f"{table}: missing", None
         try:
             read_table(run_dir, table, int(n_obj) if isinstance(n_obj, int) else None)
-        except ValueError as exc:   # the schema's checks: the message names the table
+        except ValueError as exc:  # the schema's checks: the message names the table
             return "corrupt", " ".join(str(exc).split())[:200], None
         except Exception as exc:  # noqa: BLE001 - pyarrow raises its own types for a cut file
-            return "corrupt", f"{table}: unreadable ({exc.__class__.__name__}: {' '.join(str(exc).split())[:150]})", None
+            return (
+                "corrupt",
+                f"{table}: unreadable ({exc.__class__.__name__}: {' '.join(str(exc).split())[:150]})",
+                None,
+            )
     return "complete", "", summary
 
 

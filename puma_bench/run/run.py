@@ -7,9 +7,9 @@ import contextlib
 import dataclasses
 import platform
 import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
-from collections.abc import Callable, Mapping
 
 import numpy as np
 import pandas as pd
@@ -77,8 +77,10 @@ def _tables(res: RunResult, archive: Archive, n_joints: int) -> tuple[pd.DataFra
     pop["nondominated"] = res.nondominated
     pop["diverged"] = res.diverged
     pop["rank"] = nondominated_ranks(res.F)
-    arc = pd.DataFrame(np.vstack([np.hstack([archive.X, archive.F]), np.hstack([archive.evicted_X, archive.evicted_F])]),
-                       columns=var + obj)
+    arc = pd.DataFrame(
+        np.vstack([np.hstack([archive.X, archive.F]), np.hstack([archive.evicted_X, archive.evicted_F])]),
+        columns=var + obj,
+    )
     arc["found_at"] = np.concatenate([archive.found_at, archive.evicted_found_at])
     arc["dominated_at"] = np.concatenate([np.zeros(len(archive), dtype=np.int64), archive.evicted_at])
     arc["final"] = arc["dominated_at"] == 0

@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-from collections.abc import Callable
 
 import numpy as np
 import yaml
@@ -116,9 +116,13 @@ def tuning_problem(robot: str = "puma560", scenario: str = "realistic", *, evalu
                    num_threads: int = 1) -> TuningProblem:
     """The gain-tuning problem of ``robot`` (conf/robot) in ``scenario`` (conf/scenario) for any optimiser."""
     sc = load_scenario(scenario, robot=robot)
-    sc = dataclasses.replace(sc, hv_reference=hv_reference(sc))   # as the app does: the reports' HV reference
-    return TuningProblem(robot=robot, scenario=sc, batch=batch_problem(sc, evaluator=evaluator, num_threads=num_threads),
-                         evaluator=evaluator)
+    sc = dataclasses.replace(sc, hv_reference=hv_reference(sc))  # as the app does: the reports' HV reference
+    return TuningProblem(
+        robot=robot,
+        scenario=sc,
+        batch=batch_problem(sc, evaluator=evaluator, num_threads=num_threads),
+        evaluator=evaluator,
+    )
 
 
 class RunRecorder:
@@ -163,8 +167,10 @@ class RunRecorder:
             raise ValueError("generation(): nothing was evaluated through the recorder since the last generation")
         X, F, D = np.atleast_2d(np.asarray(X, float)), np.atleast_2d(np.asarray(F, float)), np.asarray(diverged, bool)
         if X.shape != (len(F), self.problem.n_var) or F.shape[1] != self.problem.n_obj or D.shape != (len(F),):
-            raise ValueError(f"generation(X, F, diverged): shapes (N, {self.problem.n_var}), (N, {self.problem.n_obj}), "
-                             f"(N,) expected, got {X.shape}, {F.shape}, {D.shape}")
+            raise ValueError(
+                f"generation(X, F, diverged): shapes (N, {self.problem.n_var}), (N, {self.problem.n_obj}), "
+                f"(N,) expected, got {X.shape}, {F.shape}, {D.shape}"
+            )
         nX, nF, nD = (np.concatenate(p) for p in zip(*self._new))
         self._new = []
         self._observer.on_generation(Generation(

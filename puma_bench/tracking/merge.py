@@ -116,11 +116,22 @@ def write_comparison(runs: list[Path], out: Path, sweep_dir: Path) -> Path:
         name="Compare runs",
     )
     best_tab = rrb.Horizontal(
-        rrb.Spatial3DView(name=f"Best run: {best_label}", origin="/best_run/robot",
-                          eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=[1.5, -1.7, 1.2],
-                                                         look_target=[0.2, -0.1, 0.2], eye_up=[0, 0, 1])),
-        rrb.Grid(*[rrb.TimeSeriesView(name=f"q{j + 1}, rad (timeline sim_time)", origin=f"/best_run/sim/angle/joint{j + 1}")
-                   for j in range(n_joints)], grid_columns=2),
+        rrb.Spatial3DView(
+            name=f"Best run: {best_label}",
+            origin="/best_run/robot",
+            eye_controls=rrb.EyeControls3D(
+                kind=rrb.Eye3DKind.Orbital, position=[1.5, -1.7, 1.2], look_target=[0.2, -0.1, 0.2], eye_up=[0, 0, 1]
+            ),
+        ),
+        rrb.Grid(
+            *[
+                rrb.TimeSeriesView(
+                    name=f"q{j + 1}, rad (timeline sim_time)", origin=f"/best_run/sim/angle/joint{j + 1}"
+                )
+                for j in range(n_joints)
+            ],
+            grid_columns=2,
+        ),
         column_shares=[1, 1.2],
         name="Best run",
     )

@@ -142,7 +142,9 @@ def test_a_comma_list_sweeps_without_multirun_as_typed(tmp_path):
     # the console ends with the jobs' table and where the recording and the report are (relative paths)
     lines = proc.stdout.strip().splitlines()
     rel = sweep.relative_to(tmp_path)
-    assert lines[-2].startswith(f"merged recording: {rel / 'sweep.rrd'} (") and lines[-1].startswith(f"report: {rel / 'report.md'} (")
+    assert lines[-2].startswith(f"merged recording: {rel / 'sweep.rrd'} (") and lines[-1].startswith(
+        f"report: {rel / 'report.md'} ("
+    )
     head = next(i for i, line in enumerate(lines) if line.startswith("job  overrides"))
     assert lines[head].split() == ["job", "overrides", "final", "HV", "archive", "HV", "time", "(s)", "status"]
     table = lines[head + 1: head + 5]
@@ -283,7 +285,10 @@ def test_resume_recomputes_a_job_whose_config_changed(tmp_path):
 
 def test_auto_reference_point_follows_every_setting_of_a_sweep(tmp_path):
     sweep = tmp_path / "s"
-    run_app([*SMOKE, "n_gen=1", "robot.trajectories.all_joints.duration=1.0,2.0", "-m", f"hydra.sweep.dir={sweep}"], tmp_path)
+    run_app(
+        [*SMOKE, "n_gen=1", "robot.trajectories.all_joints.duration=1.0,2.0", "-m", f"hydra.sweep.dir={sweep}"],
+        tmp_path,
+    )
     refs = {read_summary(p)["command"]: read_summary(p)["hv_reference"] for p in runs_below(sweep)}
     assert len(refs) == 2 and len({tuple(r) for r in refs.values()}) == 2, refs
 

@@ -57,7 +57,12 @@ def test_derived_configs_equal_hydra_composes(loaders):
 
 def test_a_key_given_twice_or_a_non_plain_value_is_composed(loaders):
     hydra_loader, cached, master, _ = loaders
-    for job in (["seed=1", "seed=2"], ["+extra_key=3", "seed=1"], ["pop_size=20", "n_gen=1"], ["pop_size=20", "n_gen=2"]):
+    for job in (
+        ["seed=1", "seed=2"],
+        ["+extra_key=3", "seed=1"],
+        ["pop_size=20", "n_gen=1"],
+        ["pop_size=20", "n_gen=2"],
+    ):
         want = hydra_loader.load_sweep_config(master, list(job))
         got = cached.load_sweep_config(master, list(job))
         assert OmegaConf.to_container(want, resolve=False) == OmegaConf.to_container(got, resolve=False), job

@@ -34,8 +34,11 @@ def test_importing_the_app_writes_nothing_and_keeps_the_umask(tmp_path):
 def test_loading_a_scenario_imports_neither_numba_nor_the_kernel(tmp_path, scenario):
     load = ('load_scenario("realistic")' if scenario == "realistic" else
             'load_scenario({**load_group("scenario", "realistic"), "hv_reference": [1.0] * 6})')
-    proc = fresh("import sys; from puma_bench import load_scenario; from puma_bench.core.paths import load_group; "
-                 f"{load}; print(sorted(m for m in ('numba', 'puma_bench.dynamics.kernel') if m in sys.modules))", tmp_path)
+    proc = fresh(
+        "import sys; from puma_bench import load_scenario; from puma_bench.core.paths import load_group; "
+        f"{load}; print(sorted(m for m in ('numba', 'puma_bench.dynamics.kernel') if m in sys.modules))",
+        tmp_path,
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
 

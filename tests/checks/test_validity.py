@@ -73,7 +73,9 @@ def test_hv_reference_adapter_is_the_paper_reference_point():
 def test_probes_include_scaled_uniform_vectors_and_table1():
     sc = load_scenario("paper")
     probes = dict(v._probes(sc, [2.0, 10.0], "puma560"))
-    np.testing.assert_allclose(probes["kp=10*kp_max, kd=2*sqrt(kp)"], np.r_[np.full(6, 1000.0), np.full(6, 2 * 1000.0 ** 0.5)])
+    np.testing.assert_allclose(
+        probes["kp=10*kp_max, kd=2*sqrt(kp)"], np.r_[np.full(6, 1000.0), np.full(6, 2 * 1000.0**0.5)]
+    )
     np.testing.assert_allclose(probes["kp=1*kp_max, kd=2*kd_max"], np.r_[np.full(6, 100.0), np.full(6, 200.0)])
     assert "kp=1*kp_max, kd=1*kd_max" not in probes       # the in-box corner is a baseline, not a probe
     assert len(probes) == 2 + (3 * 3 - 1) + 1
@@ -81,7 +83,7 @@ def test_probes_include_scaled_uniform_vectors_and_table1():
 
 
 def test_nominal_radius_closed_forms():
-    assert v.nominal_radius(load_scenario("paper"), 50.0, 10.0) is None          # continuous loop: no sampled-data model
+    assert v.nominal_radius(load_scenario("paper"), 50.0, 10.0) is None  # continuous loop: no sampled-data model
     sc = load_scenario("realistic_boxbound" if HAS_BOXBOUND else "realistic")
     # zero gains: the double integrator's double root z = 1 (and z = 0 for each period of delay)
     assert v.nominal_radius(sc, 0.0, 0.0) == pytest.approx(1.0, abs=1e-6)

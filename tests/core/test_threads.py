@@ -72,7 +72,9 @@ def _sweep(tmp_path: Path, name: str, *extra: str) -> list[Path]:
     # pop 24 = 3 kernel blocks of 8, so that the basic launcher (all cores) really runs the threaded kernel
     cmd = [sys.executable, "-m", "puma_bench", "experiment=smoke", "pop_size=24", "seed=0..1", "tracking=none",
            f"output_root={tmp_path / 'out'}", f"hydra.sweep.dir={tmp_path / name}", *extra]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800, cwd=tmp_path)   # generous: the machine may be shared
+    proc = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=1800, cwd=tmp_path
+    )  # generous: the machine may be shared
     assert proc.returncode == 0, proc.stderr[-3000:]
     return sorted(p.parent for p in (tmp_path / name).rglob("summary.json"))
 
@@ -96,7 +98,9 @@ def test_sweep_tables_identical_across_threads_and_launchers(tmp_path):
                 assert list(x.columns) == list(y.columns)
                 assert x[cols].equals(y[cols]), f"{table} of {a.name} differs under {variant}"
     # and the comparison can fail: two seeds give different tables
-    assert not read_table(runs["auto"][0], "population.parquet", 6).equals(read_table(runs["auto"][1], "population.parquet", 6))
+    assert not read_table(runs["auto"][0], "population.parquet", 6).equals(
+        read_table(runs["auto"][1], "population.parquet", 6)
+    )
 
 
 def test_the_app_launcher_sees_when_numbas_threading_layer_runs():
@@ -104,7 +108,7 @@ def test_the_app_launcher_sees_when_numbas_threading_layer_runs():
     # in a fresh interpreter: not after importing the kernel and running it serially, but after a threaded call
     code = (
         "import numpy as np\n"
-        "from puma_bench import kernel\n"
+        "from puma_bench.dynamics import kernel\n"
         "from puma_bench.core.lifecycle import fork_is_safe\n"
         "from puma_bench.model.scenario import load_scenario\n"
         "sc = load_scenario('realistic')\n"

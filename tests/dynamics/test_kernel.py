@@ -146,7 +146,7 @@ def test_cache_check_tells_a_cold_start_from_a_cached_one(tmp_path):
     import subprocess
     import sys
 
-    code = ("from puma_bench import kernel; before = kernel.is_compiled_cached(); kernel.warmup(); "
+    code = ("from puma_bench.dynamics import kernel; before = kernel.is_compiled_cached(); kernel.warmup(); "
             "print(before, kernel.is_compiled_cached())")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
@@ -162,7 +162,9 @@ def unaligned_chain(n=4, seed=0):
     for i in range(n):
         axis = rng.normal(size=3)
         placement = pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3) * 0.3)
-        parent = model.addJoint(parent, pin.JointModelRevoluteUnaligned(axis / np.linalg.norm(axis)), placement, f"j{i}")
+        parent = model.addJoint(
+            parent, pin.JointModelRevoluteUnaligned(axis / np.linalg.norm(axis)), placement, f"j{i}"
+        )
         model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Identity())
     model.armature = rng.uniform(0, 0.5, n)
     return model

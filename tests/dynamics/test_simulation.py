@@ -245,7 +245,11 @@ def test_paper_table1_gains_lie_outside_the_paper_box_and_inside_the_physics_box
         (np.full(12, 101.0), {"scenario": "paper"}, r"outside the search box \[0, 100\]"),
         (np.full(12, 1e4), {}, r"outside the search box \[0..6880, 0..6770, 0..7460"),
         (np.full(12, -1.0), {"allow_out_of_bounds": True}, ">= 0"),
-        (np.full(12, 1.0), {"scenario": "nope"}, "unknown scenario 'nope'; allowed: ideal, paper, realistic, realistic_boxbound"),
+        (
+            np.full(12, 1.0),
+            {"scenario": "nope"},
+            "unknown scenario 'nope'; allowed: ideal, paper, realistic, realistic_boxbound",
+        ),
         (np.full(12, 1.0), {"evaluator": "matlab"}, "unknown evaluator 'matlab'; allowed: numba, pinocchio"),
     ],
 )

@@ -46,7 +46,9 @@ def test_inertia_matrix_is_symmetric_positive_definite_and_rnea_consistent():
         M = np.triu(M) + np.triu(M, 1).T
         assert np.all(np.linalg.eigvalsh(M) > 0)
         # rnea(q, v, a) = M a + rnea(q, v, 0)
-        np.testing.assert_allclose(pin.rnea(model, data, q, v, a), M @ a + pin.rnea(model, data, q, v, 0 * a), atol=1e-10)
+        np.testing.assert_allclose(
+            pin.rnea(model, data, q, v, a), M @ a + pin.rnea(model, data, q, v, 0 * a), atol=1e-10
+        )
 
 
 def test_payload_adds_mass_and_gravity_through_flange_jacobian():
@@ -95,7 +97,9 @@ def test_rnea_and_inertia_match_robotics_toolbox_on_random_states():
     rng = np.random.default_rng(4)
     for _ in range(20):
         q, qd, qdd = rng.uniform(-np.pi, np.pi, 6), rng.uniform(-3, 3, 6), rng.uniform(-10, 10, 6)
-        np.testing.assert_allclose(pin.rnea(model, data, q, qd, qdd), frictionless.rne(q, qd, qdd), rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(
+            pin.rnea(model, data, q, qd, qdd), frictionless.rne(q, qd, qdd), rtol=1e-9, atol=1e-9
+        )
         M = pin.crba(model, data, q)
         M = np.triu(M) + np.triu(M, 1).T
         np.testing.assert_allclose(M, puma.inertia(q), rtol=1e-9, atol=1e-12)

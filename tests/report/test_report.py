@@ -201,7 +201,9 @@ def test_friedman_matches_scipy_and_ranks_by_hand():
     out = st.friedman(B)
     ref = stats.friedmanchisquare(B[:, 0], B[:, 1], B[:, 2])
     assert out["statistic"] == pytest.approx(ref.statistic) and out["pvalue"] == pytest.approx(ref.pvalue)
-    np.testing.assert_allclose(out["avg_ranks"], [(1 + 1 + 1 + 2 + 1) / 5, (2 + 3 + 2 + 1 + 2) / 5, (3 + 2 + 3 + 3 + 3) / 5])
+    np.testing.assert_allclose(
+        out["avg_ranks"], [(1 + 1 + 1 + 2 + 1) / 5, (2 + 3 + 2 + 1 + 2) / 5, (3 + 2 + 3 + 3 + 3) / 5]
+    )
     assert st.nemenyi_cd(3, 10) == pytest.approx(2.343 * math.sqrt(12 / 60), rel=1e-3)  # Demsar 2006, q_0.05 = 2.343
 
 
@@ -317,8 +319,25 @@ def test_csv_shape_and_figures(tmp_path):
     # per run: archive HV at 4 budgets (the last = its own final budget) + final HV pop, IGD+ x2,
     # two counts, wall time, evals/s
     assert len(df) == n_runs * (4 + 7)
-    assert list(df.columns) == ["problem", "scenario", "robot", "n_obj", "backend", "algorithm", "operators", "pop_size", "n_gen", "seed",
-                                "run", "hv_method", "indicator", "budget", "budget_label", "value", "se"]
+    assert list(df.columns) == [
+        "problem",
+        "scenario",
+        "robot",
+        "n_obj",
+        "backend",
+        "algorithm",
+        "operators",
+        "pop_size",
+        "n_gen",
+        "seed",
+        "run",
+        "hv_method",
+        "indicator",
+        "budget",
+        "budget_label",
+        "value",
+        "se",
+    ]
     assert df.groupby(["run", "indicator", "budget"]).size().max() == 1
     assert set(df.problem) == {"realistic / puma560"} and set(df.n_obj) == {3}
     assert sorted(df[df.indicator == "hv_archive"].budget.unique()) == [10, 25, 50, 100]
@@ -405,7 +424,11 @@ def test_cli_writes_markdown_csv_and_states_the_command(tmp_path):
     _two_runs(tmp_path / "sweep")
     assert main([str(tmp_path / "sweep"), "--out", str(tmp_path / "out" / "x.md"), "--no-simulate"]) == 0
     text = (tmp_path / "out" / "x.md").read_text()
-    assert f"Report command: `python -m puma_bench.report {tmp_path / 'sweep'} --out {tmp_path / 'out' / 'x.md'} --no-simulate`" in text
+    assert (
+        f"Report command: `python -m puma_bench.report {tmp_path / 'sweep'} --out {tmp_path / 'out' / 'x.md'} "
+        "--no-simulate`"
+        in text
+    )
     assert (tmp_path / "out" / "x.csv").is_file()
     assert "python -m puma_bench operators=realvalued seed=0" in text   # summary `command`
     assert "0000000synthetic" in text                                     # runs' git commit

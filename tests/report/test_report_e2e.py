@@ -13,9 +13,18 @@ pytestmark = pytest.mark.skipif(importlib.util.find_spec("puma_bench.__main__") 
 
 def test_smoke_sweep_report(tmp_path):
     sweep = tmp_path / "sweep"
-    cmd = [sys.executable, "-m", "puma_bench", f"output_root={tmp_path / 'out'}", "experiment=smoke", "tracking=none",
-           "operators=realvalued,sbx_pm", "seed=0..4", f"hydra.sweep.dir={sweep}",
-           "hydra.callbacks.sweep_outputs.baseline.operators=realvalued"]   # the report's question, from the command line
+    cmd = [
+        sys.executable,
+        "-m",
+        "puma_bench",
+        f"output_root={tmp_path / 'out'}",
+        "experiment=smoke",
+        "tracking=none",
+        "operators=realvalued,sbx_pm",
+        "seed=0..4",
+        f"hydra.sweep.dir={sweep}",
+        "hydra.callbacks.sweep_outputs.baseline.operators=realvalued",
+    ]  # the report's question, from the command line
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     runs = sorted(p.parent for p in sweep.rglob("summary.json"))
@@ -36,7 +45,10 @@ def test_smoke_sweep_report(tmp_path):
     assert "## Headline: does each operators level beat `sbx_pm`?" in text
     assert "**10 complete** and used, **0 left out**" in text
     assert "## Scenario `realistic`, robot `puma560`" in text
-    assert "realvalued vs sbx_pm" in text and "not tested:" not in text.split("### Pairwise comparisons")[1].split("###")[0]
+    assert (
+        "realvalued vs sbx_pm" in text
+        and "not tested:" not in text.split("### Pairwise comparisons")[1].split("###")[0]
+    )
     assert "paper Table 1 (pinocchio)" in text and "Could not simulate" not in text
     df = pd.read_csv(out.with_suffix(".csv"))
     assert set(df.operators) == {"realvalued", "sbx_pm"} and df.run.nunique() == 10

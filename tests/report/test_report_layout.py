@@ -7,8 +7,10 @@ from puma_bench.report.markdown import PAGE_WIDTH, table
 def parse(md: str) -> list[list[list[str]]]:
     """Markdown -> tables -> rows -> cells (header first, separator dropped)."""
     tables = [t for t in md.strip().split("\n\n") if t.strip()]
-    return [[[c.strip() for c in line.strip().strip("|").split(" | ")] for i, line in enumerate(t.splitlines()) if i != 1]
-            for t in tables]
+    return [
+        [[c.strip() for c in line.strip().strip("|").split(" | ")] for i, line in enumerate(t.splitlines()) if i != 1]
+        for t in tables
+    ]
 
 
 def test_narrow_table_is_one_table():

@@ -60,7 +60,9 @@ def test_grid_table_known_answers(tmp_path):
     a = df[(df.n_gen == 4) & (df.indicator == "hv_archive")].iloc[0]
     hv = secs[0].results
     got = {r.run.path.name: r.hv_archive for r in hv}
-    assert got["rv_44_0"] == pytest.approx(hv_of(0.0), abs=1e-9) and got["sb_44_5"] == pytest.approx(hv_of(0.055), abs=1e-9)
+    assert got["rv_44_0"] == pytest.approx(hv_of(0.0), abs=1e-9) and got["sb_44_5"] == pytest.approx(
+        hv_of(0.055), abs=1e-9
+    )
     # complete separation, 6 vs 6: exact two-sided p = 2 / C(12, 6); Holm over the 2 cells of the question
     assert a["a12"] == 1.0 and a["p"] == pytest.approx(2 / comb(12, 6), rel=1e-9)
     assert a["p_holm"] == pytest.approx(2 * 2 / comb(12, 6), rel=1e-9) and a["holm_m"] == 2 and a["mark"] == "▲"
@@ -159,14 +161,23 @@ def test_fixed_baselines_are_rows_of_the_long_table(tmp_path):
     point = np.array([0.05, 0.05])     # normalised the same (ideal 0, nadir 1): HV = (1.1 - 0.05)^2
     with pytest.raises(ValueError, match="the grid view compares each operator family with a baseline"):
         build_report([tmp_path / "runs"], tmp_path / "r.md", simulate=False, grid=True)
-    assert not (tmp_path / "r.md").exists() and not (tmp_path / "r_files").exists()   # refused before writing
-    out = build_report([tmp_path / "runs"], tmp_path / "r.md", simulate=False, grid=True, baseline={"operators": "sbx_pm"},
-                       fixed_baselines={("synthetic", "puma560"): {"uniform": point}}, preamble="## First\n\nvalidity here")
+    assert not (tmp_path / "r.md").exists() and not (tmp_path / "r_files").exists()  # refused before writing
+    out = build_report(
+        [tmp_path / "runs"],
+        tmp_path / "r.md",
+        simulate=False,
+        grid=True,
+        baseline={"operators": "sbx_pm"},
+        fixed_baselines={("synthetic", "puma560"): {"uniform": point}},
+        preamble="## First\n\nvalidity here",
+    )
     df = pd.read_csv(out.with_suffix(".csv"))
     row = df[df.algorithm == "uniform"]
     assert len(row) == 1 and row["value"].iloc[0] == pytest.approx(1.05 ** 2) and row["backend"].iloc[0] == "fixed"
     text = out.read_text()
-    assert text.index("## First") < text.index("## Fixed-point baselines") < text.index("## Where does each family win?")
+    assert (
+        text.index("## First") < text.index("## Fixed-point baselines") < text.index("## Where does each family win?")
+    )
     assert "| synthetic / puma560 | uniform | 1.1025 |" in text
     g = pd.read_csv(out.with_name("r_grid.csv"))
     assert len(g) == 4 and set(g["indicator"]) == {"hv_archive", "hv_population"}
@@ -212,10 +223,17 @@ def test_study_smoke_multirun_and_resume(tmp_path):
     OmegaConf.save(cfg, mr)
     again = [sys.executable, "-m", "puma_bench.study", str(sweep), "--out", str(tmp_path / "old.md")]
     for extra, line in [
-        (["--baseline", "algorithm=nsga2"], "puma_bench.study: error: hydra.callbacks.sweep_outputs.baseline.operators "
-                                            "is missing: the study sets every operator family against one (e.g. sbx_pm)"),
-        (["--baseline", "pop_size=8"], "puma_bench.study: error: --baseline must be a mapping {factor: level}, factors "
-                                       "out of backend, algorithm, operators, got {'pop_size': '8'}")]:
+        (
+            ["--baseline", "algorithm=nsga2"],
+            "puma_bench.study: error: hydra.callbacks.sweep_outputs.baseline.operators "
+            "is missing: the study sets every operator family against one (e.g. sbx_pm)",
+        ),
+        (
+            ["--baseline", "pop_size=8"],
+            "puma_bench.study: error: --baseline must be a mapping {factor: level}, factors "
+            "out of backend, algorithm, operators, got {'pop_size': '8'}",
+        ),
+    ]:
         res4 = subprocess.run(again + extra, capture_output=True, text=True, cwd=tmp_path, timeout=600)
         assert res4.returncode == 2 and res4.stderr.strip().splitlines() == [line], res4.stderr[-2000:]
         assert not (tmp_path / "old.md").exists()

@@ -55,7 +55,11 @@ def test_three_problems_one_variant_better_everywhere(three):
     assert sc.avg_ranks.tolist() == [1.0, 2.0]
     # the suite test is scipy's two-sided signed-rank test on the same numbers
     ref = stats.wilcoxon(a, b, alternative="two-sided")
-    assert sc.test == "wilcoxon" and sc.pvalue == pytest.approx(ref.pvalue) and sc.statistic == pytest.approx(ref.statistic)
+    assert (
+        sc.test == "wilcoxon"
+        and sc.pvalue == pytest.approx(ref.pvalue)
+        and sc.statistic == pytest.approx(ref.statistic)
+    )
     assert sc.pvalue == pytest.approx(0.25)                                  # 3 positive differences, exact
     assert sc.pvalue != pytest.approx(stats.wilcoxon(a, b, alternative="greater").pvalue)
     assert len(sc.posthoc) == 1 and sc.posthoc[0].p_holm == pytest.approx(ref.pvalue)
@@ -100,7 +104,8 @@ def test_aggregated_ecdf_counts_every_run_target_problem(three):
     assert not sc.ecdf_normalised and sc.ecdf_range == (1.0, 100.0)
     # the better variant reaches its targets no later: higher area
     assert sc.ecdf_area("realvalued") > sc.ecdf_area("sbx_pm")
-    row = f"| `realvalued` | {sc.ecdf_total['realvalued']} | {len(sc.ecdf_hits['realvalued'])} | {sc.ecdf_area('realvalued'):.4f} |"
+    row = (f"| `realvalued` | {sc.ecdf_total['realvalued']} | {len(sc.ecdf_hits['realvalued'])} | "
+           f"{sc.ecdf_area('realvalued'):.4f} |")
     assert row in out.read_text()
 
 
@@ -211,7 +216,9 @@ def test_best_run_without_reference_gains_is_simulated_alone(tmp_path):
     iae = evaluate(X[i], "realistic", evaluator="pinocchio", allow_out_of_bounds=True, robot="ur5")[0]
     assert "| best compromise (re-simulated, pinocchio) | " + " | ".join(f(v, 4) for v in iae) + " |" in parts["ur5"]
     assert "| kp7 |" in parts["panda"] and "| kd7 |" in parts["panda"]
-    assert len(parts["panda"].split("| best compromise (re-simulated, pinocchio) | ")[1].split("\n")[0].split(" | ")) == 7
+    assert (
+        len(parts["panda"].split("| best compromise (re-simulated, pinocchio) | ")[1].split("\n")[0].split(" | ")) == 7
+    )
     for name in ("realistic_ur5_best_angles.png", "realistic_panda_best_iae.png"):
         assert (tmp_path / "rep_files" / name).stat().st_size > 1000
 

@@ -173,7 +173,10 @@ def test_3_damaged_runs_are_corrupt_refused_by_merge_listed_by_report_recomputed
     merge = subprocess.run([sys.executable, "-m", "puma_bench.tracking.merge", str(sweep)], capture_output=True,
                            text=True, timeout=300)
     assert merge.returncode != 0 and "corrupt" in merge.stderr and bad["rrd"].name in merge.stderr, merge.stderr
-    assert not (sweep / "sweep.rrd").exists() or (sweep / "sweep.rrd").read_bytes() == (pristine / "sweep.rrd").read_bytes()
+    assert (
+        not (sweep / "sweep.rrd").exists()
+        or (sweep / "sweep.rrd").read_bytes() == (pristine / "sweep.rrd").read_bytes()
+    )
 
     out = tmp_path / "r.md"
     rep = subprocess.run([sys.executable, "-m", "puma_bench.report", str(sweep), "--out", str(out), "--no-simulate"],
@@ -257,14 +260,23 @@ BAD = {
     "a million seeds without --yes": (["seed=0..1000000"], "1000001 jobs"),
     "n_jobs=0": (["seed=0..1", "hydra/launcher=joblib", "hydra.launcher.n_jobs=0"], "hydra.launcher.n_jobs"),
     "app launcher n_jobs=0": (["seed=0..1", "hydra.launcher.n_jobs=0"], "hydra.launcher.n_jobs must be 'auto'"),
-    "report compares nothing": (["seed=0..1", "hydra.callbacks.sweep_outputs.compare=[]"],
-                                "hydra.callbacks.sweep_outputs.compare must be a non-empty list of distinct names"),
-    "report factor typo, one run": (["hydra.callbacks.sweep_outputs.compare=[operatrs]"],
-                                    "compare must be a non-empty list of distinct names out of backend, algorithm, "
-                                    "operators, pop_size, n_gen, got ['operatrs']"),
-    "enabled tracker that records nothing": (["tracking=none", "tracking.enabled=true"],
-                                             "tracking.enabled: true needs a tracker that records (tracking=rerun)"),
-    "scenario key typo": (["+scenario.plant.paylod=1"], "unknown key 'scenario.plant.paylod': nothing reads it; did you mean payload?"),
+    "report compares nothing": (
+        ["seed=0..1", "hydra.callbacks.sweep_outputs.compare=[]"],
+        "hydra.callbacks.sweep_outputs.compare must be a non-empty list of distinct names",
+    ),
+    "report factor typo, one run": (
+        ["hydra.callbacks.sweep_outputs.compare=[operatrs]"],
+        "compare must be a non-empty list of distinct names out of backend, algorithm, "
+        "operators, pop_size, n_gen, got ['operatrs']",
+    ),
+    "enabled tracker that records nothing": (
+        ["tracking=none", "tracking.enabled=true"],
+        "tracking.enabled: true needs a tracker that records (tracking=rerun)",
+    ),
+    "scenario key typo": (
+        ["+scenario.plant.paylod=1"],
+        "unknown key 'scenario.plant.paylod': nothing reads it; did you mean payload?",
+    ),
 }
 
 

@@ -311,8 +311,11 @@ def test_merge_sweep(tmp_path, scenario, best):
     assert "/best_run/robot/final_pose" in {c.entity_path for c in RrdReader(comp).stream().filter(is_static=True)}
     assert {b.application_id for b in RrdReader(out).blueprints()} == {"puma_bench"}
     # running it again does not swallow its own output; the CLI entry point works too
-    proc = subprocess.run([sys.executable, "-m", "puma_bench.tracking.merge", str(sweep), "-o", str(tmp_path / "m.rrd")],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "puma_bench.tracking.merge", str(sweep), "-o", str(tmp_path / "m.rrd")],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
     assert set(recording_ids(tmp_path / "m.rrd")) == set(merged)
     assert not list(sweep.glob(".*tmp")) and not list(tmp_path.glob(".*tmp"))

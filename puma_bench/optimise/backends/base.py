@@ -11,8 +11,8 @@ end); the operators are pymoo operators and also offer numpy cores that the DEAP
 from __future__ import annotations
 
 import time
-from typing import Protocol
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 

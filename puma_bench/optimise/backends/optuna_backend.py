@@ -179,7 +179,9 @@ class OptunaBackend:
         with _quiet(optuna):
             sampler = self.sampler(problem, spec)
             study = optuna.create_study(directions=["minimize"] * problem.n_obj, sampler=sampler)
-            elite = NSGAIIElitePopulationSelectionStrategy(population_size=N) if spec.algorithm["name"] == "tpe" else None
+            elite = (
+                NSGAIIElitePopulationSelectionStrategy(population_size=N) if spec.algorithm["name"] == "tpe" else None
+            )
             population: list = []
             start = time.perf_counter()
             for g in range(spec.n_gen + 1):
