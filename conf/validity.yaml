@@ -23,6 +23,9 @@ budget:
   # Front points re-evaluated with eps halved and with the substeps doubled (a seeded subsample
   # beyond this; the doubled substeps cost two simulations each).
   front_max: 400
+  # Front points simulated once more for the settling check (recorded, on the reference path, every
+  # plant variant): a seeded subsample beyond this, plus each objective's minimiser.
+  settle_max: 100
 thresholds:
   # A gain is "on the boundary" when it is within boundary_rtol x (upper - lower) of a bound.
   # 5 %: the grid step of the sweeps; a short NSGA-II run gets bound-seeking gains that close, and
@@ -48,3 +51,22 @@ thresholds:
   # with hv_approx_samples directions (measured: within 6e-4 of exact at 728 points, 0.15 s).
   hv_exact_max: 300
   hv_approx_samples: 16384
+  # Settling after the motion (what an engineer checks first on a tuned servo): every front point is
+  # simulated with the reference held at q_f for settle_hold s after the motion (the scenario's own
+  # window where longer): 2 s, twice realistic's hold, since the arm's coupled loops (the payload
+  # also couples the joints, which the per-joint margins leave out) settle more slowly than one joint
+  # alone (measured: on the Panda some front points still move by 2 mrad 0.5 s into a 1 s hold, none
+  # by more than 1.4 mrad in the last 0.5 s of a 2 s hold). It has settled when, over the last settle_tail s, the error moves by at most
+  # settle_tol or by at most settle_ratio of its move over the whole hold (it decays: a mode at the
+  # stable space's settling radius 0.9616 keeps 0.14 of itself after 0.5 s; a limit cycle moves as
+  # much in the tail as before, ratio ~1). settle_tol: 1 mrad (0.057 deg), ten encoder counts of the
+  # PUMA 560's joint 1 (1000 counts per motor revolution [CA94] x gear ratio 62.6: 1.0e-4 rad). A
+  # constant offset (a PD loop against an unknown payload's gravity has one) does not move.
+  settle_hold: 2.0            # s
+  settle_tail: 0.5            # s
+  settle_tol: 1.0e-3          # rad
+  settle_ratio: 0.5
+  # How the IAE optimum moves with the margin: the best IAE per joint on the stiffest face of the
+  # stable space built with these maximum-sensitivity bounds instead of the scenario's (Astrom and
+  # Hagglund's range 1.2-2, and beyond it).
+  margin_ms: [1.4, 1.7, 2.0, 2.5]

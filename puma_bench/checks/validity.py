@@ -48,8 +48,11 @@ from puma_bench.core.settings import VALIDITY, check, unknown_key_error
 from puma_bench.model.robots import robot_data
 from puma_bench.model.scenario import Scenario, load_scenario
 from puma_bench.model.stability import spectral_radius
+from puma_bench.model.stable_gains import contains
 from puma_bench.problem import problem
-from puma_bench.problem.problem import batch_problem, evaluate
+from puma_bench.problem.problem import batch_problem, decode, encode, evaluate, variable_box
+
+from . import engineering
 
 BUDGET_KEYS = tuple(VALIDITY["budget"].schema)   # the check's budget: settings.VALIDITY
 
@@ -227,22 +230,29 @@ def _nsga2(sc: Scenario, pop_size: int, n_gen: int, seed: int, X0: np.ndarray):
     return X, F, D.astype(bool)
 
 
-def _probes(sc: Scenario, scales, robot: str) -> list[tuple[str, np.ndarray]]:
-    hi = sc.gain_upper
+def _probes(sc: Scenario, scales, robot: str, best: np.ndarray) -> list[tuple[str, np.ndarray]]:
+    """Gain vectors outside the search space: for a box, multiples of its upper corner; for a stable
+    space, the best compromise's kp and kd scaled beyond it. And the paper's Table 1 where the robot has it."""
     n = sc.n_joints
-    kp_max, kd_max = hi[:n], hi[n:]
     out = []
-    for c in scales:
-        kp = c * kp_max
-        out.append((f"kp={c:g}*kp_max, kd=2*sqrt(kp)", np.r_[kp, 2.0 * np.sqrt(kp)]))
-    grid = [1.0] + [float(c) for c in scales]
-    for a in grid:
-        for b in grid:
-            if a == 1.0 and b == 1.0:
-                continue
-            out.append((f"kp={a:g}*kp_max, kd={b:g}*kd_max", np.r_[a * kp_max, b * kd_max]))
+    if sc.space is not None:
+        for c in scales:
+            out.append((f"best compromise, kp x {c:g}", np.r_[c * best[:n], best[n:]]))
+            out.append((f"best compromise, kp and kd x {c:g}", c * best))
+    else:
+        hi = sc.gain_upper
+        kp_max, kd_max = hi[:n], hi[n:]
+        for c in scales:
+            kp = c * kp_max
+            out.append((f"kp={c:g}*kp_max, kd=2*sqrt(kp)", np.r_[kp, 2.0 * np.sqrt(kp)]))
+        grid = [1.0] + [float(c) for c in scales]
+        for a in grid:
+            for b in grid:
+                if a == 1.0 and b == 1.0:
+                    continue
+                out.append((f"kp={a:g}*kp_max, kd={b:g}*kd_max", np.r_[a * kp_max, b * kd_max]))
     refs = robot_data(robot).get("reference_gains", {}) or {}
-    if "paper_table1" in refs:
+    if "paper_table1" in refs and len(refs["paper_table1"]["kp"]) == n:
         out.append(("paper Table 1", np.asarray(refs["paper_table1"]["kp"] + refs["paper_table1"]["kd"], float)))
     return out
 
@@ -265,27 +275,23 @@ def check_validity(robot: str = "puma560", scenario: str | Scenario = "realistic
         raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
     cfg = load_settings(**budget)
     B, T = cfg["budget"], cfg["thresholds"]
-    n, lo, hi = sc.n_joints, sc.gain_lower, sc.gain_upper
+    n, lo, hi = sc.n_joints, *variable_box(sc)      # the optimisers' variables (gains, or the unit squares)
+    stable = sc.space is not None                     # a stable gain space: its faces are margins
     ref = hv_reference(sc)
-    names = variable_names(n)
+    names = variable_names(n) if not stable else [f"u{j}" for j in range(1, n + 1)] + [f"v{j}" for j in range(1, n + 1)]
     objs = [f"IAE_{j + 1}" for j in range(n)]
     ev = _Counter()
     rng = np.random.default_rng(seed)
     reasons: list[str] = []
 
-    # --- search: NSGA-II, then random sampling at the same number of evaluations. NSGA-II starts
-    # from the 1-D family of uniform gain vectors (the trivial baseline below) and random vectors:
-    # the nominally stable part of a joint's (kp, kd) box is 4-17 % (measured on the PUMA 560 and
-    # the Panda), so of the whole box 2.6e-6 (PUMA 560) and 3e-9 (Panda, 7 joints): a random start
-    # can miss the good loops, and the check would judge the box by what an unlucky search left
-    # there (found on the Panda, 2026-12-16).
-    U = lo + np.linspace(0.0, 1.0, B["n_uniform"] + 1)[1:, None] * (hi - lo)
-    pick = U if len(U) <= B["pop_size"] else U[np.linspace(0, len(U) - 1, B["pop_size"]).round().astype(int)]
-    X0 = np.vstack([pick, rng.uniform(lo, hi, (B["pop_size"] - len(pick), sc.n_var))])
+    # --- search: NSGA-II from a random start, as the benchmarked algorithms start, then random
+    # sampling at the same number of evaluations
+    U = lo + np.linspace(0.0, 1.0, B["n_uniform"] + 1)[1:, None] * (hi - lo)   # the uniform family (baseline)
+    X0 = rng.uniform(lo, hi, (B["pop_size"], sc.n_var))
     Xg, Fg, Dg = _nsga2(sc, B["pop_size"], B["n_gen"], seed, X0)
     ev.n += len(Fg)
     Xr = rng.uniform(lo, hi, (len(Fg), sc.n_var))
-    Fr, Dr = ev(Xr, sc)
+    Fr, Dr = ev(decode(Xr, sc), sc)
     X = np.vstack([Xr, Xg])
     F = np.vstack([Fr, Fg])
     ok = ~np.r_[Dr, Dg]
@@ -296,7 +302,8 @@ def check_validity(robot: str = "puma560", scenario: str | Scenario = "realistic
                          f"{scenario!r}: there is no front to check")
     front = idx[nondominated(F[idx])]
     Ff, Xf = F[front], X[front]
-    rho_front = nominal_radius(sc, Xf[:, :n], Xf[:, n:])
+    Gf = decode(Xf, sc)                                # the front's gains
+    rho_front = engineering.loop_radius(sc, Gf)
     front_unstable = None if rho_front is None else float((rho_front >= 1).any(1).mean())
 
     # --- objective activity
@@ -308,30 +315,32 @@ def check_validity(robot: str = "puma560", scenario: str | Scenario = "realistic
     if len(sub) > B["front_max"]:
         sub = np.sort(rng.choice(len(sub), B["front_max"], replace=False))
     base = Ff[sub]
-    F_eps, _ = ev(Xf[sub], dataclasses.replace(sc, coulomb_smoothing=sc.coulomb_smoothing / 2))
-    F_sub, _ = ev(Xf[sub], dataclasses.replace(sc, substeps=2 * sc.substeps))
+    F_eps, _ = ev(Gf[sub], dataclasses.replace(sc, coulomb_smoothing=sc.coulomb_smoothing / 2))
+    F_sub, _ = ev(Gf[sub], dataclasses.replace(sc, substeps=2 * sc.substeps))
     # a front point diverging under a variant gets the penalty: a huge change, as it should be
     ch_eps, ch_sub = relative_change(base, F_eps), relative_change(base, F_sub)
     numerical = (ch_eps > T["sensitivity_rtol"]) | (ch_sub > T["sensitivity_rtol"])
 
-    # --- box binding: per-objective minimisers
+    # --- box binding: per-objective minimisers (in a stable space the faces are margins: reported)
     rows = []
     for j in range(n):
         i = idx[np.argmin(F[idx, j])]
         side = boundary_side(X[i], lo, hi, T["boundary_rtol"])
+        gi = decode(X[i:i + 1], sc)[0]
         own = [j, n + j]
         bound_own = [f"{names[k]}={X[i, k]:.4g} ({'upper' if side[k] > 0 else 'lower'})" for k in own if side[k]]
         others = [names[k] for k in range(sc.n_var) if side[k] and k not in own]
-        binding = bool(bound_own) and not dead[j]
+        binding = bool(bound_own) and not dead[j] and not stable
         rows.append({
             "objective": objs[j], "best_iae": F[i, j], "found_by": ("random", "nsga2")[source[i]],
-            "kp": X[i, j], "kp_side": int(side[j]), "kd": X[i, n + j], "kd_side": int(side[n + j]),
-            "other_gains_on_bound": ", ".join(others),
-            **({} if rho_front is None else {"rho_nominal": float(nominal_radius(sc, X[i, j], X[i, n + j]))}),
+            "kp": gi[j], "kd": gi[n + j], **({"u": X[i, j], "v": X[i, n + j]} if stable else {}),
+            "kp_side": int(side[j]), "kd_side": int(side[n + j]), "other_gains_on_bound": ", ".join(others),
+            **({} if rho_front is None else {"rho_nominal": float(engineering.loop_radius(sc, gi[None])[0, j])}),
             "span_random": span[j], "front_mean_error_rad": Ff[:, j].mean() / sc.n_samples,
             "front_min_error_rad": Ff[:, j].min() / sc.n_samples,
             "change_eps_half": ch_eps[j], "change_substeps_x2": ch_sub[j],
-            "dead": bool(dead[j]), "numerical": bool(numerical[j]), "box_bound": binding,
+            "dead": bool(dead[j]), "numerical": bool(numerical[j]),
+            ("on_margin" if stable else "box_bound"): bool(bound_own) if stable else binding,
         })
         if dead[j]:
             reasons.append(f"dead objective: {objs[j]} spans {span[j]:.3g} rad over the {len(Fs)} non-diverged of "
@@ -356,7 +365,7 @@ def check_validity(robot: str = "puma560", scenario: str | Scenario = "realistic
     S = np.repeat(xb[None, :], sc.n_var * len(grid), axis=0)
     for k in range(sc.n_var):
         S[k * len(grid):(k + 1) * len(grid), k] = lo[k] + grid * (hi[k] - lo[k])
-    Fsw, Dsw = ev(S, sc)
+    Fsw, Dsw = ev(decode(S, sc), sc)
     rows = []
     for k in range(sc.n_var):
         j = k % n
@@ -371,46 +380,47 @@ def check_validity(robot: str = "puma560", scenario: str | Scenario = "realistic
             "argmin_sum": S[blk][b, k], "min_norm_sum": total[b], "sum_min_side": end_sum,
             "diverged": int(Dsw[blk].sum()),
         })
-        if end_own and not dead[j]:
+        if end_own and not dead[j] and not stable:
             where = "upper" if end_own > 0 else "lower"
             inside = np.delete(own, 0 if end_own < 0 else -1).min()
             reasons.append(f"box binding: sweeping {names[k]} over [{lo[k]:g}, {hi[k]:g}] around the best compromise, "
                            f"{objs[j]} is smallest at the {where} bound ({own[a]:.4g} rad; {inside:.4g} rad inside)")
     sweeps = pd.DataFrame(rows)
 
-    # --- outside the box
-    probes = _probes(sc, T["probe_scales"], robot)
+    # --- outside the box (or the stable space): informative there, a failure for a box
+    probes = _probes(sc, T["probe_scales"], robot, decode(xb[None], sc)[0])
     P = np.array([p for _, p in probes])
     Fp, Dp = ev(P, sc, allow_out_of_bounds=True)
-    in_box = ((P >= lo) & (P <= hi)).all(1)
+    in_box = contains(sc.space, P) if stable else ((P >= sc.gain_lower) & (P <= sc.gain_upper)).all(1)
     counts = dominated_counts(Fp[~Dp], Ff)
     dom = np.zeros(len(P), int)
     dom[~Dp] = counts
+    rho_p = engineering.loop_radius(sc, P)
     rows = []
-    for (label, p), f, d, inb, c in zip(probes, Fp, Dp, in_box, dom):
+    for (label, p), f, d, inb, c, k in zip(probes, Fp, Dp, in_box, dom, range(len(P))):
         rows.append({"probe": label, "in_box": bool(inb), "diverged": bool(d), "iae_sum": f.sum(),
                      "norm_sum": (f / ref).sum(), "front_dominated": int(c),
-                     **({} if rho_front is None else {"rho_nominal": float(nominal_radius(sc, p[:n], p[n:]).max())}),
+                     **({} if rho_p is None else {"rho_nominal": float(rho_p[k].max())}),
                      "kp": " ".join(f"{v:.4g}" for v in p[:n]), "kd": " ".join(f"{v:.4g}" for v in p[n:])})
-        if c and not inb:
+        if c and not inb and not stable:
             reasons.append(f"outside probe dominates: {label} (IAE sum {f.sum():.4g} rad) Pareto-dominates {c} of the "
                            f"{len(Ff)} points of the in-box front (front's smallest IAE sum {Ff.sum(1).min():.4g} rad)")
     probe_table = pd.DataFrame(rows)
 
     # --- trivial baselines on objectives / hv_reference
-    Fu, Du = ev(U, sc)
+    Fu, Du = ev(decode(U, sc), sc)
     hv = lambda Z: hypervolume(Z, T["hv_exact_max"], T["hv_approx_samples"])  # noqa: E731
     rows = []
     corner = Fu[-1]                         # s = 1: every gain at its upper bound
     h, m = hv(corner[None] / ref)
-    rows.append({"baseline": "corner point (all gains at the upper bound)", "evaluations": 1, "points": 1,
+    rows.append({"baseline": "corner point (all variables at the upper bound)", "evaluations": 1, "points": 1,
                  "hv": h, "method": m})
     hu = [hv(f[None] / ref)[0] if not d else 0.0 for f, d in zip(Fu, Du)]
     s_best = int(np.argmax(hu))
     rows.append({"baseline": f"best uniform gain vector (s = {(s_best + 1) / B['n_uniform']:.3g} of the box)",
                  "evaluations": len(U), "points": 1, "hv": hu[s_best], "method": "exact"})
     for label, FF, DD in (("random search", Fr, Dr),
-                          ("NSGA-II (all evaluated; its start holds the uniform vectors)", Fg, Dg),
+                          ("NSGA-II (all evaluated, from a random start)", Fg, Dg),
                           ("random + NSGA-II front", Ff, np.zeros(len(Ff), bool))):
         G = FF[~DD]
         G = G[nondominated(G)] if len(G) else G
@@ -419,9 +429,58 @@ def check_validity(robot: str = "puma560", scenario: str | Scenario = "realistic
                      "points": len(G), "hv": h, "method": m})
     baselines = pd.DataFrame(rows)
 
-    tables = {"objectives": objectives, "sweeps": sweeps, "probes": probe_table, "baselines": baselines}
+    engineer, margins = _engineering(sc, Gf, Ff, sub, idx, front, F, rng, B, T, reasons)
+    tables = {"objectives": objectives, "sweeps": sweeps, "probes": probe_table, "baselines": baselines,
+              "engineering": engineer, "margins": margins}
     return ValidityResult(robot=robot, scenario=scenario, seed=int(seed), settings=cfg, n_front=len(Ff),
                           n_evaluations=ev.n, front_unstable=front_unstable, tables=tables, reasons=tuple(reasons))
+
+
+def _engineering(sc, Gf, Ff, sub, idx, front, F, rng, B, T, reasons) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The engineer's checks on the front (engineering module): (a) no divergence without saturation,
+    (b) settled after the motion, (c) nominally stable on every joint at every payload, (d) the share
+    of front points on the stable space's margins and the IAE optimum against the Ms bound."""
+    n = sc.n_joints
+    rows = []
+    div = engineering.unsaturated_divergence(sc, Gf)
+    rows.append({"check": "(a) diverges with saturation and rate limit off", "front_points": len(Gf),
+                 "failing": int(div.sum()), "worst": f"{div.mean():.3g} of the front"})
+    if div.any():
+        reasons.append(f"(a) unsaturated divergence: {int(div.sum())} of the {len(Gf)} front points diverge with "
+                       "torque saturation off (the limits hold an unstable loop)")
+    pick = np.arange(len(Gf))
+    if len(pick) > B["settle_max"]:
+        pick = np.sort(rng.choice(len(Gf), B["settle_max"], replace=False))
+    minimisers = [int(np.flatnonzero(front == idx[np.argmin(F[idx, j])])[0]) for j in range(n)]
+    pick = np.union1d(pick, minimisers)
+    drift, swing, turns = engineering.settling(sc, Gf[pick], T["settle_hold"], T["settle_tail"])
+    ratio = np.divide(drift, swing, out=np.zeros_like(drift), where=swing > 0)
+    bad_j = (drift > T["settle_tol"]) & (ratio > T["settle_ratio"])
+    bad = bad_j.any(1)
+    rows.append({"check": f"(b) error in the last {T['settle_tail']:g} s of a {T['settle_hold']:g} s hold moves "
+                          f"> {T['settle_tol']:g} rad and > {T['settle_ratio']:g} x its move over the hold",
+                 "front_points": len(pick), "failing": int(bad.sum()),
+                 "worst": f"{np.max(drift):.3g} rad, tail/hold {np.max(ratio):.3g}, {int(turns.max())} direction changes"})
+    if bad.any():
+        j = int(np.unravel_index(np.argmax(np.where(bad_j, drift, 0)), drift.shape)[1])
+        reasons.append(f"(b) not settled after the motion: {int(bad.sum())} of {len(pick)} front points still move by "
+                       f"up to {np.max(np.where(bad_j, drift, 0)):.3g} rad (joint {j + 1}) in the last "
+                       f"{T['settle_tail']:g} s of a {T['settle_hold']:g} s hold, as much as before (limit cycle)")
+    rho = engineering.loop_radius(sc, Gf)
+    if rho is not None:
+        unstable = (rho >= 1).any(1)
+        rows.append({"check": "(c) nominal loop unstable on a joint at some payload", "front_points": len(Gf),
+                     "failing": int(unstable.sum()), "worst": f"spectral radius {rho.max():.4g}"})
+        if unstable.any():
+            reasons.append(f"(c) nominally unstable: {int(unstable.sum())} of the {len(Gf)} front points have a joint "
+                           f"whose nominal loop is unstable at some payload (spectral radius up to {rho.max():.4g})")
+    if sc.space is not None:
+        U = encode(Gf, sc)
+        on = ((U <= T["boundary_rtol"]) | (U >= 1 - T["boundary_rtol"])).any(1)
+        rows.append({"check": "(d) on a margin (a face of the stable space, within boundary_rtol)",
+                     "front_points": len(Gf), "failing": 0, "worst": f"{on.mean():.3g} of the front (allowed)"})
+    margins = pd.DataFrame(engineering.margin_sweep(sc, T["margin_ms"]))
+    return pd.DataFrame(rows), margins
 
 
 def _check_names(robot, scenario) -> None:
@@ -459,7 +518,8 @@ def _display(result: ValidityResult) -> dict:
     s = t["sweeps"].copy()
     s["own_min_side"] = s["own_min_side"].map(_side)
     s["sum_min_side"] = s["sum_min_side"].map(_side)
-    return {"objectives": o, "sweeps": s, "probes": t["probes"], "baselines": t["baselines"]}
+    return {"objectives": o, "sweeps": s, "probes": t["probes"], "baselines": t["baselines"],
+            "engineering": t["engineering"], **({"margins": t["margins"]} if len(t["margins"]) else {})}
 
 
 TITLES = {
@@ -467,6 +527,8 @@ TITLES = {
     "sweeps": "1-D sweeps of each gain around the best compromise",
     "probes": "Outside the box: probes evaluated with allow_out_of_bounds=True",
     "baselines": "Trivial baselines (HV of objectives / hv_reference, reference point 1)",
+    "engineering": "What an engineer checks on the front: (a) saturation off, (b) settling, (c) stability, (d) margins",
+    "margins": "The IAE optimum against the maximum-sensitivity bound (best IAE per joint, stiffest face)",
 }
 
 

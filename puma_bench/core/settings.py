@@ -336,6 +336,22 @@ INITIAL_STATES = ("trajectory", "zero")
 VELOCITY_MODES = ("measured", "difference")
 FRICTION_MODES = (True, False, "viscous")
 _MASS = Either((OneOf(("rated",)), Num(0)))   # kg, or the robot file's rated payload
+
+
+@dataclass(frozen=True)
+class ListOf(Rule):
+    """A non-empty list whose every item ``item`` accepts (the plant variants' payloads)."""
+    item: Rule
+
+    def text(self) -> str:
+        return f"a non-empty list of ({self.item.text()})"
+
+    def ok(self, v) -> bool:
+        return isinstance(v, (list, tuple)) and bool(v) and all(self.item.ok(x) for x in v)
+
+    def convert(self, v) -> list:
+        return [self.item.convert(x) for x in v]
+
 SCENARIO = {
     "name": Text(),
     "control": OneOf(CONTROL_MODES),
@@ -347,12 +363,15 @@ SCENARIO = {
     "delay_periods": Int(0),
     "velocity": OneOf(VELOCITY_MODES),
     "encoder_resolution": Num(0),              # rad, 0 = none
-    "plant": Section({"payload": _MASS, "friction": OneOf(FRICTION_MODES),
+    # one payload (kg, or rated) or a list: the plant variants, each objective their worst case
+    "plant": Section({"payload": Either((_MASS, ListOf(_MASS))), "friction": OneOf(FRICTION_MODES),
                       "coulomb_smoothing": Num(0, lo_open=True),   # rad/s
                       "torque_saturation": Flag()}),
     "controller": Section({"payload": _MASS}),
     "gains": Tagged("box", {"fixed": {"lower": Num(0), "upper": Num(0, lo_open=True)},   # 1/s^2, 1/s
-                            "stability": {"margin": Num(1)}}),
+                            "stability": {"margin": Num(1)},
+                            # the stable gain space (puma_bench.model.stable_gains)
+                            "stable": {"ms_max": Num(1, lo_open=True), "settling_tolerance": Num(0, 1, lo_open=True)}}),
     "divergence": Section({"q_max": Num(0, lo_open=True), "penalty": Num(0, lo_open=True)}),   # rad, rad
     "hv_reference": Either((OneOf(("auto",)), Nums())),   # rad per joint
 }
@@ -409,11 +428,15 @@ REPORT = {
 #: conf/validity.yaml (puma_bench.checks.validity): the check's budget (overridable on its command line) and thresholds
 VALIDITY = {
     "budget": Section({"pop_size": Int(2), "n_gen": Int(1), "n_sweep": Int(2), "n_uniform": Int(2),
-                       "front_max": Int(1)}),
+                       "front_max": Int(1), "settle_max": Int(1)}),
     "thresholds": Section({"boundary_rtol": Num(0, 1, lo_open=True), "span_samples": Int(2),
                            "dead_span": Num(0, lo_open=True),        # rad
                            "sensitivity_rtol": Num(0, lo_open=True), "probe_scales": Nums(),
-                           "hv_exact_max": Int(1), "hv_approx_samples": Int(1)}),
+                           "hv_exact_max": Int(1), "hv_approx_samples": Int(1),
+                           "settle_hold": Num(0, lo_open=True), "settle_tail": Num(0, lo_open=True),   # s
+                           "settle_tol": Num(0, lo_open=True),      # rad
+                           "settle_ratio": Num(0, 1, lo_open=True),
+                           "margin_ms": Nums()}),
 }
 
 #: the ``study:`` block of conf/experiment/study.yaml (puma_bench.app.study)

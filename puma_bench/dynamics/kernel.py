@@ -151,11 +151,11 @@ def supports(scenario: Scenario) -> bool:
 
 
 def _scenario_reason(sc: Scenario) -> str | None:
-    for what, model in (("plant", sc.plant_model), ("controller", sc.controller_model)):
+    for what, model in [("controller", sc.controller_model)] + [("plant", m) for m in sc.plant_models]:
         reason = unsupported_reason(model)
         if reason is not None:
             return f"{what} model: {reason}"
-    if sc.controller_model.nv != sc.plant_model.nv:
+    if any(sc.controller_model.nv != m.nv for m in sc.plant_models):
         return "plant and controller models have different numbers of joints"
     if sc.delay_periods > MAX_DELAY:
         return f"delay_periods = {sc.delay_periods} > {MAX_DELAY} (the kernel's hold buffer)"
@@ -968,14 +968,18 @@ def _simulate_block(b, X, ctab, cgrav, ptab, pgrav, par, jp, iae, diverged):
 
 @njit(**_JIT)
 def _closed_loop_serial(X, ctab, cgrav, ptab, pgrav, par, jp, iae, diverged):
-    for b in range((X.shape[0] + L - 1) // L):
-        _simulate_block(b, X, ctab, cgrav, ptab, pgrav, par, jp, iae, diverged)
+    nb = (X.shape[0] + L - 1) // L                 # blocks per plant variant; all variants in one loop
+    for b in range(ptab.shape[0] * nb):
+        v = b // nb
+        _simulate_block(b - v * nb, X, ctab, cgrav, ptab[v], pgrav[v], par, jp, iae[v], diverged[v])
 
 
 @njit(parallel=True, **_JIT)
 def _closed_loop_parallel(X, ctab, cgrav, ptab, pgrav, par, jp, iae, diverged):
-    for b in prange((X.shape[0] + L - 1) // L):
-        _simulate_block(b, X, ctab, cgrav, ptab, pgrav, par, jp, iae, diverged)
+    nb = (X.shape[0] + L - 1) // L
+    for b in prange(ptab.shape[0] * nb):
+        v = b // nb
+        _simulate_block(b - v * nb, X, ctab, cgrav, ptab[v], pgrav[v], par, jp, iae[v], diverged[v])
 
 
 def _parameters(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
@@ -1020,14 +1024,17 @@ def closed_loop(scenario: Scenario, X: np.ndarray, *, record: bool = False, num_
     X = np.ascontiguousarray(X, dtype=float)
     if X.ndim != 2 or X.shape[1] != 2 * n or X.shape[0] == 0:
         raise ValueError(f"gains must have shape (N, {2 * n}), got {X.shape}")
-    ctl, plant = extract_tables(scenario.controller_model), extract_tables(scenario.plant_model)
+    ctl = extract_tables(scenario.controller_model)
+    plants = [extract_tables(m) for m in scenario.plant_models]
+    ptab = np.ascontiguousarray(np.stack([p.joints for p in plants]))
+    pgrav = np.ascontiguousarray(np.stack([p.gravity for p in plants]))
     par, jp = _parameters(scenario)
-    N = X.shape[0]
-    iae = np.empty((N, n))
-    diverged = np.empty(N, dtype=bool)
-    args = (X, ctl.joints, ctl.gravity, plant.joints, plant.gravity, par, jp, iae, diverged)
+    N, V = X.shape[0], len(plants)
+    iae = np.empty((V, N, n))
+    diverged = np.empty((V, N), dtype=bool)
+    args = (X, ctl.joints, ctl.gravity, ptab, pgrav, par, jp, iae, diverged)
     with _slp_vectorize():
-        if num_threads > 1 and N > L:
+        if num_threads > 1 and V * N > L:
             old = numba.get_num_threads()
             numba.set_num_threads(min(int(num_threads), numba.config.NUMBA_NUM_THREADS))
             try:
@@ -1036,7 +1043,7 @@ def closed_loop(scenario: Scenario, X: np.ndarray, *, record: bool = False, num_
                 numba.set_num_threads(old)
         else:
             _closed_loop_serial(*args)
-    return SimResult(iae, diverged)
+    return SimResult(iae.max(0), diverged.any(0), iae_variants=iae, diverged_variants=diverged)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -1054,10 +1061,11 @@ def is_compiled_cached(parallel: bool = False) -> bool:
 
 
 def _signature():
+    f3 = numba.types.float64[:, :, ::1]
     f2 = numba.types.float64[:, ::1]
     f1 = numba.types.float64[::1]
-    b1 = numba.types.boolean[::1]
-    return (f2, f2, f1, f2, f1, f1, f2, f2, b1)
+    b2 = numba.types.boolean[:, ::1]
+    return (f2, f2, f1, f3, f2, f1, f2, f3, b2)
 
 
 def warmup(parallel: bool = False) -> float:
@@ -1069,8 +1077,8 @@ def warmup(parallel: bool = False) -> float:
     par = np.zeros(N_PAR)
     par[P_DT], par[P_TF], par[P_EPS], par[P_QMAX], par[P_PENALTY], par[P_NSAMP], par[P_SUB] = 0.01, 1, 0.05, 10, 1, 0, 1
     jp = np.zeros((model.nv, N_JPAR))
-    iae, div = np.empty((1, model.nv)), np.empty(1, dtype=bool)
+    iae, div = np.empty((1, 1, model.nv)), np.empty((1, 1), dtype=bool)
     fn = _closed_loop_parallel if parallel else _closed_loop_serial
     with _slp_vectorize():
-        fn(X, tab.joints, tab.gravity, tab.joints, tab.gravity, par, jp, iae, div)
+        fn(X, tab.joints, tab.gravity, tab.joints[None].copy(), tab.gravity[None].copy(), par, jp, iae, div)
     return time.perf_counter() - t0

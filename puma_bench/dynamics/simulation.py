@@ -23,6 +23,7 @@ or :class:`RowDynamics` (``pin.rnea``/``pin.aba`` one individual at a time: the 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,8 @@ class SimResult:
     iae: (N, n) rad, sum over samples k = 1..l of |q_des_j(t_k) - q_j(t_k)| (eq. 8-9); the penalty
         for every joint of a diverged individual.
     diverged: (N,) bool, the state left the finite box |q| <= q_max.
+    With several plant variants (``scenario.plant_models``) iae is the worst case, the maximum over
+    the variants, and diverged is true if any variant diverged; each variant's in ``iae_variants``.
     The trajectories are present only with ``record=True``: t (T+1,) s; q, v, q_des, v_des
     (T+1, N, n) rad, rad/s at t_0..t_T; tau (T, N, n) N m, the torque commanded over each period
     (after saturation; for continuous control, the value at the period's start).
@@ -51,6 +54,8 @@ class SimResult:
     q_des: np.ndarray | None = None
     v_des: np.ndarray | None = None
     tau: np.ndarray | None = None
+    iae_variants: np.ndarray | None = None       # (V, N, n) rad per plant variant (iae is their maximum)
+    diverged_variants: np.ndarray | None = None  # (V, N) bool (diverged is their "any")
 
 
 def friction_torque(scenario: Scenario, v: np.ndarray) -> np.ndarray:
@@ -95,10 +100,10 @@ def rk4_step(accel, t: float, q: np.ndarray, v: np.ndarray, h: float, tau_held):
 class BatchedDynamics:
     """Pinocchio model pools for one batched run (built once per call, not per step)."""
 
-    def __init__(self, scenario: Scenario, num_threads: int = 1):
+    def __init__(self, scenario: Scenario, num_threads: int = 1, plant: int = 0):
         self.threads = num_threads
         self.ctrl = pin.ModelPool(scenario.controller_model, num_threads)
-        self.plant = pin.ModelPool(scenario.plant_model, num_threads)
+        self.plant = pin.ModelPool(scenario.plant_models[plant], num_threads)
 
     def rnea(self, q, v, a):
         """Controller-model torques (N, n), N m, for positions, velocities, accelerations (N, n)."""
@@ -112,8 +117,8 @@ class BatchedDynamics:
 class RowDynamics:
     """``pin.rnea`` / ``pin.aba`` row by row in Python: the unbatched baseline (same results)."""
 
-    def __init__(self, scenario: Scenario, num_threads: int = 1):
-        self.cm, self.pm = scenario.controller_model, scenario.plant_model
+    def __init__(self, scenario: Scenario, num_threads: int = 1, plant: int = 0):
+        self.cm, self.pm = scenario.controller_model, scenario.plant_models[plant]
         self.cd, self.pd = self.cm.createData(), self.pm.createData()
 
     def rnea(self, q, v, a):
@@ -139,11 +144,22 @@ def closed_loop(scenario: Scenario, X: np.ndarray, *, record: bool = False, num_
 
     ``X`` must already be validated (finite, shape (N, 2n)); see :func:`puma_bench.problem.problem.check_gains`.
     ``dynamics``: the provider class of RNEA/ABA (:class:`BatchedDynamics` or :class:`RowDynamics`).
+    Each plant variant is simulated in turn; ``record=True`` records the first (``scenario.plant_model``).
     """
+    runs = [_closed_loop(scenario, X, record and v == 0, num_threads, dynamics, v)
+            for v in range(len(scenario.plant_models))]
+    iae = np.stack([r.iae for r in runs])
+    div = np.stack([r.diverged for r in runs])
+    return dataclasses.replace(runs[0], iae=iae.max(0), diverged=div.any(0), iae_variants=iae, diverged_variants=div)
+
+
+def _closed_loop(scenario: Scenario, X: np.ndarray, record: bool, num_threads: int, dynamics: type,
+                 plant: int) -> SimResult:
+    """:func:`closed_loop` on plant variant ``plant``."""
     sc = scenario
     n, N = sc.n_joints, X.shape[0]
     kp, kd = split_gains(np.asarray(X, dtype=float), n)
-    batch = dynamics(sc, num_threads)
+    batch = dynamics(sc, num_threads, plant)
     ref = sc.reference
     limit = sc.torque_limit
     h = sc.dt / sc.substeps

@@ -1,8 +1,8 @@
 """A scenario: everything the closed-loop simulation needs, resolved from ``conf/scenario/*.yaml``.
 
-A :class:`Scenario` is plain data (arrays, floats and two ``pinocchio.Model``); the simulators are
-pure functions of a scenario and a batch of gains. Loading one runs no simulation: the ``auto``
-hypervolume reference point is left as ``None`` here and resolved by
+A :class:`Scenario` is plain data (arrays, floats, the controller's ``pinocchio.Model`` and one per
+plant variant); the simulators are pure functions of a scenario and a batch of gains. Loading one runs
+no simulation: the ``auto`` hypervolume reference point is left as ``None`` here and resolved by
 :func:`puma_bench.problem.problem.hv_reference` when a run needs it.
 """
 
@@ -30,6 +30,7 @@ from puma_bench.core.settings import (  # noqa: F401
 
 from . import robots, trajectory
 from .stability import stability_box
+from .stable_gains import GainSpace, Margins, bounding_box, gain_space
 
 
 @dataclass(frozen=True)
@@ -39,27 +40,33 @@ class Scenario:
     control: str                    # "continuous" | "zoh"
     initial_state: str              # "trajectory" | "zero"
     dt: float                       # s, sample (and control) period
-    n_samples: int                  # samples t_k = k dt, k = 1..n_samples
+    n_samples: int                  # samples t_k = k dt, k = 1..n_samples (the motion, then held at q_f)
     substeps: int                   # RK4 steps per sample period
     delay_periods: int              # control periods between a sample and the torque it yields (zoh)
     velocity: str                   # "measured" | "difference": the velocity the controller uses
     encoder_resolution: float       # rad, angle quantisation of the measurement (0 = none)
     controller_model: pin.Model     # the model inside the computed-torque law
-    plant_model: pin.Model          # the simulated robot
+    plant_models: tuple             # pin.Model per plant variant (payloads); each objective is the worst case
     friction: robots.JointFriction | None  # plant friction (link side), None = frictionless
     coulomb_smoothing: float        # rad/s
     torque_limit: np.ndarray | None  # N m, symmetric saturation, None = unsaturated
     torque_rate_limit: np.ndarray | None  # N m/s, the drive's torque-rate limit (zoh), None = none
     reference: trajectory.Quintic
-    gain_lower: np.ndarray          # (2n,) search box
+    gain_lower: np.ndarray          # (2n,) search box (for a stable space: the space's bounding box)
     gain_upper: np.ndarray
+    space: GainSpace | None         # the stable gain space (box: stable): the optimisers' unit square maps onto it
     q_max: float                    # rad, divergence bound
     penalty: float                  # rad, IAE of every joint of a diverged individual
     hv_reference: np.ndarray | None  # (n,) rad, hypervolume reference point; None = auto (problem.hv_reference)
 
     @property
+    def plant_model(self) -> pin.Model:
+        """The first plant variant: the one a recording shows."""
+        return self.plant_models[0]
+
+    @property
     def n_joints(self) -> int:
-        return self.plant_model.nv
+        return self.controller_model.nv
 
     @property
     def n_var(self) -> int:
@@ -92,9 +99,14 @@ def load_scenario(scenario: str | Mapping | Scenario = "realistic", robot: str |
     controller_model = robots.load_robot(data, payload=_payload(ctrl["payload"], data))
     n = controller_model.nv
     ref = trajectory.from_robot(data, cfg["trajectory"])
-    plant_model = robots.load_robot(data, payload=_payload(plant["payload"], data))
+    payloads = plant["payload"] if isinstance(plant["payload"], list) else [plant["payload"]]
+    plant_models = tuple(robots.load_robot(data, payload=_payload(p, data)) for p in payloads)
     _check_sampling(cfg)
-    gain_lower, gain_upper = _gain_box(gains, cfg, n, controller_model, plant_model, ref)
+    space = _stable_space(gains, cfg, controller_model, plant_models, ref) if gains["box"] == "stable" else None
+    if space is None:
+        gain_lower, gain_upper = _gain_box(gains, cfg, n, controller_model, plant_models[0], ref)
+    else:   # the box around the space: what the gains of any in-space controller lie in
+        gain_lower, gain_upper = bounding_box(space)
     q_max, n_samples, penalty = div["q_max"], cfg["n_samples"], div["penalty"]
     worst = n_samples * (q_max + float(np.max(np.abs(np.r_[ref.q_initial, ref.q_final]))))
     if penalty < worst:
@@ -118,7 +130,7 @@ def load_scenario(scenario: str | Mapping | Scenario = "realistic", robot: str |
         velocity=cfg["velocity"],
         encoder_resolution=cfg["encoder_resolution"],
         controller_model=controller_model,
-        plant_model=plant_model,
+        plant_models=plant_models,
         friction=_friction(plant["friction"], data),
         coulomb_smoothing=plant["coulomb_smoothing"],
         torque_limit=robots.torque_limits(data) if plant["torque_saturation"] else None,
@@ -126,6 +138,7 @@ def load_scenario(scenario: str | Mapping | Scenario = "realistic", robot: str |
         reference=ref,
         gain_lower=gain_lower,
         gain_upper=gain_upper,
+        space=space,
         q_max=q_max,
         penalty=penalty,
         hv_reference=hv_ref,
@@ -187,13 +200,36 @@ def _gain_box(gains: Mapping, cfg: Mapping, n: int, ctrl: pin.Model, plant: pin.
     return np.full(2 * n, lower), np.full(2 * n, upper)
 
 
+def _stable_space(gains: Mapping, cfg: Mapping, ctrl: pin.Model, plants: tuple, ref: trajectory.Quintic) -> GainSpace:
+    """``box: stable``: per joint the (kp, kd) whose nominal loop meets the margins for every inertia
+    ratio of the plant variants along the trajectory (:mod:`puma_bench.model.stable_gains`). The
+    settling requirement: the slowest mode decays to ``settling_tolerance`` within the hold after the
+    motion (n_samples dt - duration), so rho_max = tolerance^(dt / hold)."""
+    if cfg["control"] != "zoh":
+        raise ValueError("scenario.gains.box: stable is the stable space of a sampled-data loop; it needs control: zoh")
+    hold = cfg["n_samples"] * cfg["dt"] - ref.duration
+    if hold < cfg["dt"] * (1 - 1e-9):
+        raise ValueError(f"scenario.gains.box: stable needs a settling window after the motion: n_samples * dt "
+                         f"must exceed the trajectory's duration {ref.duration:g} s, got {cfg['n_samples']} * "
+                         f"{cfg['dt']:g} s")
+    margins = Margins(cfg["dt"], cfg["delay_periods"], cfg["velocity"], gains["ms_max"],
+                      gains["settling_tolerance"] ** (cfg["dt"] / hold))
+    ratios = np.array([inertia_ratios(ctrl, p, ref, cfg["dt"]) for p in plants])   # (variants, samples, n)
+    return gain_space(margins, ratios.min((0, 1)), ratios.max((0, 1)))
+
+
+def inertia_ratios(ctrl: pin.Model, plant: pin.Model, ref: trajectory.Quintic, dt: float) -> np.ndarray:
+    """(samples, n) M_ctrl,jj / M_plant,jj (joint-space inertia, Pinocchio's CRBA) at the trajectory's
+    samples t = 0, dt, .., duration: how much lighter the controller believes joint j to be."""
+    cd, pd = ctrl.createData(), plant.createData()
+    times = np.arange(0.0, ref.duration + 0.5 * dt, dt)
+    return np.array([np.diag(pin.crba(ctrl, cd, q)) / np.diag(pin.crba(plant, pd, q)) for q in ref(times)[0]])
+
+
 def inertia_ratio(ctrl: pin.Model, plant: pin.Model, ref: trajectory.Quintic, dt: float) -> np.ndarray:
     """(n,) alpha_j = min over the trajectory's samples of M_ctrl,jj / M_plant,jj (joint-space inertia,
     Pinocchio's CRBA; no simulation): how much lighter the controller believes joint j to be."""
-    cd, pd = ctrl.createData(), plant.createData()
-    times = np.arange(0.0, ref.duration + 0.5 * dt, dt)
-    ratios = [np.diag(pin.crba(ctrl, cd, q)) / np.diag(pin.crba(plant, pd, q)) for q in ref(times)[0]]
-    return np.minimum(np.min(ratios, axis=0), 1.0)
+    return np.minimum(inertia_ratios(ctrl, plant, ref, dt).min(0), 1.0)
 
 
 def _round_up(x: np.ndarray, digits: int = 3) -> np.ndarray:

@@ -25,13 +25,17 @@ if TYPE_CHECKING:  # annotations only: the back ends need not import the robot m
 class BatchProblem:
     """What a back end needs of the tuning problem.
 
-    evaluate: (N, n_var) gains -> ((N, n_obj) objectives, (N,) bool diverged), one batched call.
+    evaluate: (N, n_var) variables -> ((N, n_obj) objectives, (N,) bool diverged), one batched call.
+    xl, xu: the variables' box. The variables are the gains themselves, or (a scenario with a stable
+    gain space) the unit square of each joint that ``decode`` maps onto its stable (kp, kd) region.
+    decode: (N, n_var) variables -> (N, n_var) gains [kp.., kd..] (the identity for a gain box).
     """
 
     evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
     xl: np.ndarray
     xu: np.ndarray
     n_obj: int
+    decode: Callable[[np.ndarray], np.ndarray] = staticmethod(lambda X: np.asarray(X, dtype=float))
 
     @property
     def n_var(self) -> int:

@@ -15,6 +15,7 @@ import numpy as np
 
 from puma_bench.core.settings import EVALUATORS  # the evaluator names (settings.RUN)
 from puma_bench.dynamics.simulation import SimResult, closed_loop
+from puma_bench.model import stable_gains
 from puma_bench.model.robots import robot_data
 from puma_bench.model.scenario import Scenario, load_scenario
 
@@ -53,6 +54,15 @@ def check_gains(X, scenario: Scenario, allow_out_of_bounds: bool = False) -> np.
     if allow_out_of_bounds:
         if (X < 0).any():
             raise ValueError("gains must be >= 0 (a negative gain is not a PD controller)")
+    elif scenario.space is not None:
+        out = ~stable_gains.contains(scenario.space, X)
+        if out.any():
+            rows = np.flatnonzero(out)[:5].tolist()
+            raise ValueError(
+                f"gains outside the stable gain space of scenario {scenario.name!r} in rows {rows} (some joint's "
+                "(kp, kd) misses the margins for some payload: puma_bench.encode gives where); pass "
+                "allow_out_of_bounds=True to evaluate them anyway"
+            )
     else:
         out = (X < scenario.gain_lower) | (X > scenario.gain_upper)
         if out.any():
@@ -98,6 +108,40 @@ def _scenario(scenario, robot) -> Scenario:
     if isinstance(scenario, str) and isinstance(robot, str):
         return _named_scenario(scenario, robot)
     return load_scenario(scenario, robot=robot)
+
+
+def variable_box(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(2n,) lower and upper bounds of the optimisers' variables: the unit square per joint for a
+    stable gain space, else the gain box itself."""
+    if scenario.space is None:
+        return scenario.gain_lower.copy(), scenario.gain_upper.copy()
+    return np.zeros(scenario.n_var), np.ones(scenario.n_var)
+
+
+def decode(U, scenario="realistic", *, robot: str = "puma560") -> np.ndarray:
+    """The optimisers' variables -> gains [kp1..kpn (1/s^2), kd1..kdn (1/s)], (N, 2n).
+
+    With a stable gain space (``realistic``): per joint j, u_j in [0, 1] and v_j in [0, 1] (columns j
+    and n + j) map onto the joint's stable (kp, kd) region (:func:`puma_bench.model.stable_gains.decode`);
+    otherwise the variables are the gains. Raises ValueError for variables outside their box."""
+    sc = _scenario(scenario, robot)
+    U = np.atleast_2d(np.asarray(U, dtype=float))
+    lo, hi = variable_box(sc)
+    slack = 1e-9 * (hi - lo)      # rounding in an operator's repair: within it, clipped
+    if U.ndim != 2 or U.shape[1] != sc.n_var or not np.isfinite(U).all() or (U < lo - slack).any() \
+            or (U > hi + slack).any():
+        raise ValueError(f"variables must be finite, of shape (N, {sc.n_var}) and inside their box "
+                         f"(puma_bench.variable_box), got shape {U.shape}")
+    U = np.clip(U, lo, hi)
+    return U if sc.space is None else stable_gains.decode(sc.space, U)
+
+
+def encode(X, scenario="realistic", *, robot: str = "puma560") -> np.ndarray:
+    """Gains -> the optimisers' variables, the inverse of :func:`decode` (outside [0, 1] or NaN for
+    gains outside a stable gain space)."""
+    sc = _scenario(scenario, robot)
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    return X.copy() if sc.space is None else stable_gains.encode(sc.space, X)
 
 
 def simulate(X, scenario="realistic", *, evaluator: str = "numba", record: bool = False,
@@ -162,10 +206,11 @@ def scenario_digest(sc: Scenario) -> str:
     """A digest of everything that determines the closed loop's outcome (models by their parameters)."""
     h = hashlib.sha256()
     for name, value in sorted(vars(sc).items()):
-        if name in ("controller_model", "plant_model"):
-            parts = [i.toDynamicParameters() for i in value.inertias] + [p.homogeneous for p in value.jointPlacements]
-            parts += [np.asarray(value.armature), np.asarray(value.gravity.linear)]
-            value = [np.asarray(x, dtype=float).tolist() for x in parts]
+        if name in ("controller_model", "plant_models"):
+            value = [_model_parameters(m) for m in (value if name == "plant_models" else [value])]
+        elif name == "space":
+            value = None if value is None else [repr(value.margins), value.alphas.tolist(), value.kd_min.tolist(),
+                                                value.kd_max.tolist(), value.base.lo.tolist(), value.base.hi.tolist()]
         elif name == "reference":
             value = [value.q_initial.tolist(), value.q_final.tolist(), value.duration]
         elif name == "friction" and value is not None:
@@ -176,12 +221,19 @@ def scenario_digest(sc: Scenario) -> str:
     return h.hexdigest()
 
 
+def _model_parameters(model) -> list:
+    parts = [i.toDynamicParameters() for i in model.inertias] + [p.homogeneous for p in model.jointPlacements]
+    parts += [np.asarray(model.armature), np.asarray(model.gravity.linear)]
+    return [np.asarray(x, dtype=float).tolist() for x in parts]
+
+
 def derived_reference(sc: Scenario, n_samples: int, seed: int, factor: float, floor: float) -> np.ndarray:
     """Hypervolume reference point of a scenario, rad: ``factor`` x the per-joint maximum IAE over the
     non-diverged of ``n_samples`` gain vectors uniform in the search box (``default_rng(seed)``),
     rounded up to 3 significant digits, and at least ``floor`` (objectives that stay below it, like
     IAE_4 and IAE_6 in the paper scenario, are numerical noise)."""
-    X = np.random.default_rng(seed).uniform(sc.gain_lower, sc.gain_upper, (n_samples, sc.n_var))
+    lo, hi = variable_box(sc)
+    X = decode(np.random.default_rng(seed).uniform(lo, hi, (n_samples, sc.n_var)), sc)
     res = simulate(X, sc)
     if res.diverged.all():
         raise ValueError(f"scenario.hv_reference: auto needs non-diverged samples, but all {n_samples} random gain "
@@ -201,8 +253,12 @@ def batch_problem(scenario="realistic", *, evaluator: str = "numba", num_threads
     if evaluator not in EVALUATORS:
         raise ValueError(f"unknown evaluator {evaluator!r}; allowed: {', '.join(EVALUATORS)}")
 
-    def batch_evaluate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        res = simulate(X, sc, evaluator=evaluator, num_threads=num_threads)
+    def to_gains(U: np.ndarray) -> np.ndarray:
+        return decode(U, sc)
+
+    def batch_evaluate(U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        res = simulate(to_gains(U), sc, evaluator=evaluator, num_threads=num_threads)
         return res.iae, res.diverged
 
-    return BatchProblem(evaluate=batch_evaluate, xl=sc.gain_lower.copy(), xu=sc.gain_upper.copy(), n_obj=sc.n_joints)
+    xl, xu = variable_box(sc)
+    return BatchProblem(evaluate=batch_evaluate, xl=xl, xu=xu, n_obj=sc.n_joints, decode=to_gains)

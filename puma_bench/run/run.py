@@ -29,8 +29,10 @@ class RunObserver:
     """Turns each back-end report into indicators, a history row, tracker calls and a console line."""
 
     def __init__(self, scenario: Scenario, n_gen: int, rng: np.random.Generator, mc_samples: int,
-                 trackers: list[Tracker], say: Callable[[str], None] | None, print_every: int):
+                 trackers: list[Tracker], say: Callable[[str], None] | None, print_every: int,
+                 decode: Callable[[np.ndarray], np.ndarray] | None = None):
         n = scenario.n_joints
+        self.decode = decode   # the back end's variables -> gains: the tables and trackers see gains
         self.scenario, self.n_gen, self.trackers = scenario, n_gen, trackers
         self.archive = Archive(2 * n, n, scenario.hv_reference, rng, mc_samples)
         self.rows: list[dict[str, Any]] = []
@@ -39,6 +41,8 @@ class RunObserver:
         self.tracking_time = 0.0
 
     def on_generation(self, gen: Generation) -> None:
+        if self.decode is not None:
+            gen = dataclasses.replace(gen, X=self.decode(gen.X), new_X=self.decode(gen.new_X))
         self.archive.add(gen.new_X, gen.new_F, gen.new_diverged, gen.n_evals - len(gen.new_X))
         ok = ~gen.diverged
         live = gen.F[ok] if ok.any() else gen.F   # all diverged: the (finite) penalties are all there is
@@ -113,12 +117,13 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
     # the archive's Monte Carlo points come from their own stream, so they never perturb the back end's
     archive_rng = np.random.default_rng([spec.seed, 0x0A4C])
     observer = RunObserver(scenario, spec.n_gen, archive_rng, int(cfg["archive_mc_samples"]), list(trackers), say,
-                           int(cfg["print_every"]))
+                           int(cfg["print_every"]), decode=problem.decode)
     with contextlib.ExitStack() as stack:   # every started tracker is closed, whatever happens
         for tr in trackers:
             tr.start(meta)
             stack.callback(tr.close)
         res = backend.run(problem, spec, observer)
+        res = dataclasses.replace(res, X=problem.decode(res.X))   # the tables hold gains
         best = best_compromise(res.F)
         # the recorded simulation of the best compromise is for the trackers only
         sim = simulate(res.X[best : best + 1], scenario, record=True, evaluator="pinocchio") if trackers else None

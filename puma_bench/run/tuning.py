@@ -2,8 +2,10 @@
 
 ``tuning_problem(robot=..., scenario=...)`` returns a :class:`TuningProblem`:
 
-(a) a batched callable: ``problem(X)`` -> (N, n) IAE objectives (rad s, minimised) of (N, 2n)
-    gains ``[kp1..kpn (1/s^2), kd1..kdn (1/s)]`` inside ``[problem.xl, problem.xu]``;
+(a) a batched callable: ``problem(X)`` -> (N, n) IAE objectives (rad, minimised) of (N, 2n)
+    variables inside ``[problem.xl, problem.xu]``: the gains ``[kp1..kpn (1/s^2), kd1..kdn (1/s)]``
+    themselves in a scenario with a gain box, or (``realistic``: a stable gain space) each joint's unit
+    square, which ``problem.decode(X)`` maps to its gains (``problem.encode`` back);
     ``problem.evaluate(X)`` -> (objectives, diverged flags); ``variable_names``, ``objective_names``;
 (b) ``problem.pymoo()``: a pymoo ``Problem`` (one batched evaluation per pymoo call);
 (c) ``problem.optuna_objective()``: an Optuna objective ``trial -> tuple of n floats`` for
@@ -32,7 +34,7 @@ from puma_bench.core import schema
 from puma_bench.core.paths import conf_dir
 from puma_bench.model.scenario import Scenario, load_scenario
 from puma_bench.optimise.backends.base import BatchProblem, Generation, RunResult, TimedEvaluation
-from puma_bench.problem.problem import batch_problem, hv_reference
+from puma_bench.problem.problem import batch_problem, encode, hv_reference
 
 
 def _names(n_joints: int) -> tuple[list[str], list[str]]:
@@ -67,7 +69,24 @@ class TuningProblem:
 
     @property
     def variable_names(self) -> list[str]:
+        """The optimiser's variables: the gain names, or u1..un, v1..vn for a stable gain space."""
+        n = self.scenario.n_joints
+        if self.scenario.space is None:
+            return _names(n)[0]
+        return [f"u{j}" for j in range(1, n + 1)] + [f"v{j}" for j in range(1, n + 1)]
+
+    @property
+    def gain_names(self) -> list[str]:
+        """kp1..kpn, kd1..kdn: the columns of the results tables."""
         return _names(self.scenario.n_joints)[0]
+
+    def decode(self, X) -> np.ndarray:
+        """(N, n_var) variables -> (N, 2n) gains (:func:`puma_bench.problem.problem.decode`)."""
+        return self.batch.decode(np.atleast_2d(np.asarray(X, dtype=float)))
+
+    def encode(self, gains) -> np.ndarray:
+        """(N, 2n) gains -> the variables (:func:`puma_bench.problem.problem.encode`)."""
+        return encode(gains, self.scenario)
 
     @property
     def objective_names(self) -> list[str]:
@@ -148,7 +167,7 @@ class RunRecorder:
         mc = yaml.safe_load((conf_dir() / "config.yaml").read_text())["archive_mc_samples"]   # the app's default
         # the archive's Monte Carlo points from their own stream, as in the app
         self._observer = RunObserver(problem.scenario, 0, np.random.default_rng([int(seed), 0x0A4C]), int(mc), [],
-                                     None, 0)
+                                     None, 0, decode=problem.batch.decode)
         self._timed = TimedEvaluation(problem.batch.evaluate)
         self._new: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._start = time.perf_counter()
@@ -191,8 +210,9 @@ class RunRecorder:
         if self._new:
             raise ValueError("finish(): evaluations after the last generation() would be missing from the archive")
         X, F, D = self._last
-        res = RunResult(X=X, F=F, diverged=D, nondominated=nondominated_mask(F), n_evals=self._timed.n_evals,
-                        wall_time=time.perf_counter() - self._start, eval_time=self._timed.seconds)
+        res = RunResult(X=self.problem.decode(X), F=F, diverged=D, nondominated=nondominated_mask(F),
+                        n_evals=self._timed.n_evals, wall_time=time.perf_counter() - self._start,
+                        eval_time=self._timed.seconds)
         fields = {**self.fields, "pop_size": self._pop_size, "n_gen": self._index - 1, "command": command,
                   "tracking_time": 0.0}
         return write_run(self.run_dir, self.problem.scenario, self.problem.robot, res, self._observer, fields)

@@ -12,7 +12,7 @@ from puma_bench.dynamics.simulation import RowDynamics, closed_loop
 from puma_bench.model.robots import puma560
 from puma_bench.model.scenario import load_scenario
 from puma_bench.model.trajectory import Quintic
-from puma_bench.problem.problem import simulate
+from puma_bench.problem.problem import decode, simulate
 
 SCENARIOS = ("ideal", "paper", "realistic")
 
@@ -23,9 +23,13 @@ def assert_same(res_k, res_p, rtol=1e-9, atol=1e-12):
 
 
 def random_gains(sc, N, seed):
-    # the lower 40 % of the box: realistic's upper part holds unstable loops that chatter on torque
-    # saturation, where rounding differences between two exact evaluators grow chaotically
-    return np.random.default_rng(seed).uniform(sc.gain_lower, 0.4 * sc.gain_upper, (N, sc.n_var))
+    # a stable gain space: anywhere in it; a box: its lower 40 % (the upper part of realistic_saturating's
+    # box holds unstable loops that chatter on torque saturation, where rounding differences between two
+    # exact evaluators grow chaotically)
+    rng = np.random.default_rng(seed)
+    if sc.space is not None:
+        return decode(rng.uniform(size=(N, sc.n_var)), sc)
+    return rng.uniform(sc.gain_lower, 0.4 * sc.gain_upper, (N, sc.n_var))
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
@@ -46,7 +50,7 @@ def test_kernel_two_threads_and_problem_dispatch():
 
 @pytest.mark.parametrize("payload", [0.7, 4.3])
 def test_kernel_random_payload(payload):
-    sc = dataclasses.replace(load_scenario("realistic"), plant_model=puma560(payload=payload))
+    sc = dataclasses.replace(load_scenario("realistic"), plant_models=(puma560(payload=payload),))
     X = random_gains(sc, 9, seed=int(payload * 10))
     assert_same(kernel.closed_loop(sc, X), closed_loop(sc, X))
 
@@ -58,7 +62,7 @@ def ur5_scenario():
     base = load_scenario("realistic")
     n = model.nv
     return dataclasses.replace(
-        base, robot="ur5", controller_model=model, plant_model=model, friction=None,
+        base, robot="ur5", controller_model=model, plant_models=(model,), friction=None, space=None,
         torque_limit=np.array([150.0, 150.0, 150.0, 28.0, 28.0, 28.0]),
         reference=Quintic(np.array([0.0, -1.2, 1.0, -0.5, 0.3, 0.0]), np.array([0.8, -0.6, 0.2, 0.4, -0.5, 1.0]), 1.0),
         gain_lower=np.zeros(2 * n), gain_upper=np.full(2 * n, 100.0), hv_reference=np.ones(n),
@@ -126,7 +130,7 @@ def test_unsupported_model_prismatic():
     model.appendBodyToJoint(j1, pin.Inertia.Random(), pin.SE3.Identity())
     j2 = model.addJoint(j1, pin.JointModelPX(), pin.SE3.Identity(), "j2")
     model.appendBodyToJoint(j2, pin.Inertia.Random(), pin.SE3.Identity())
-    sc = dataclasses.replace(load_scenario("realistic"), plant_model=model, controller_model=model)
+    sc = dataclasses.replace(load_scenario("realistic"), plant_models=(model,), controller_model=model)
     assert not kernel.supports(sc)
     with pytest.raises(ValueError, match="JointModelPX"):
         kernel.closed_loop(sc, np.ones((2, 4)))

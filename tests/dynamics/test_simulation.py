@@ -7,7 +7,8 @@ import pytest
 
 from puma_bench.dynamics.simulation import friction_torque
 from puma_bench.model.scenario import load_scenario
-from puma_bench.problem.problem import evaluate, reference_gains, simulate
+from puma_bench.model.stable_gains import contains
+from puma_bench.problem.problem import decode, evaluate, reference_gains, simulate
 
 EVALUATOR = "pinocchio"  # the reference path; the kernel is checked against it in test_kernel.py
 
@@ -83,6 +84,24 @@ def test_paper_scenario_matches_closed_form(kp, kd):
     assert np.all(F[~moving] < 1e-12)
 
 
+@pytest.mark.parametrize("hold", [1.0, 2.5])
+def test_the_settling_window_in_the_paper_setting_matches_the_closed_form(hold):
+    """The error after the motion counts: with the window lengthened by a hold at q_f, every IAE is
+    still the closed form of e'' + kd e' + kp e = 0 (the reference's motion does not enter the error
+    dynamics of an exact computed-torque loop), now summed over the motion and the hold."""
+    sc = load_scenario("paper")
+    n = int(round((sc.reference.duration + hold) / sc.dt))
+    held = dataclasses.replace(sc, n_samples=n)
+    kp, kd = np.array([100, 50, 25, 10, 80, 1.0]), np.array([1, 5, 10, 100, 30, 50.0])
+    F = evaluate(np.r_[kp, kd], held, evaluator=EVALUATOR)[0]
+    qi = sc.reference.q_initial
+    moving = np.abs(qi) > 0
+    expected = np.array([closed_form_iae(kp[j], kd[j], qi[j], n=n) for j in range(6)])
+    np.testing.assert_allclose(F[moving], expected[moving], rtol=1e-4)
+    short = evaluate(np.r_[kp, kd], sc, evaluator=EVALUATOR)[0]
+    assert np.all(F[moving] > short[moving])     # the hold adds what the error does after the motion
+
+
 def test_paper_scenario_without_feedback_gives_100_times_initial_offset():
     sc = load_scenario("paper")
     F = evaluate(np.zeros(12), "paper", evaluator=EVALUATOR)[0]
@@ -108,7 +127,7 @@ def test_realistic_differs_from_ideal_in_each_ingredient():
     x = np.full((1, 12), 40.0)
     ideal = simulate(x, base, evaluator=EVALUATOR).iae
     assert ideal.max() < 1e-6
-    for field in ("plant_model", "friction", "control"):
+    for field in ("plant_models", "friction", "control"):
         sc = dataclasses.replace(base, **{field: getattr(real, field)})
         assert simulate(x, sc, evaluator=EVALUATOR).iae.max() > 1e-3, field
 
@@ -135,7 +154,7 @@ def test_torque_rate_limit_is_respected_and_binds(delay):
     # rest on. The Panda's own 1000 N m/s (libfranka kMaxTorqueRate) binds only on loops that
     # chatter (next test); 300 N m/s (3 N m per period) binds on loops that track, so that the two
     # evaluators are compared on real, non-diverged trajectories where the limit acts
-    sc = load_scenario("realistic", robot="panda")
+    sc = load_scenario("realistic_saturating", robot="panda")   # its gain box (realistic's space is all stable)
     np.testing.assert_array_equal(sc.torque_rate_limit * sc.dt, 10.0)
     sc = dataclasses.replace(sc, delay_periods=delay, torque_rate_limit=np.full(7, 300.0))
     step = 3.0
@@ -165,7 +184,7 @@ def test_the_rate_limit_leaves_a_stable_loop_alone_and_stops_chatter():
     # f = 0.2 is nominally stable and its torque changes by < 10 N m per period, so the limit never
     # acts; f = 0.3 is nominally unstable and without the limit chatters between the torque limits
     # (changes of up to 174 N m per period) and tracks fairly well, which the real drive forbids
-    sc = load_scenario("realistic", robot="panda")
+    sc = load_scenario("realistic_saturating", robot="panda")
     free = dataclasses.replace(sc, torque_rate_limit=None)
     X = np.array([f * sc.gain_upper for f in (0.2, 0.3)])
     limited, unlimited = (simulate(X, s, evaluator="numba").iae.sum(1) for s in (sc, free))
@@ -202,7 +221,7 @@ def test_friction_is_toolbox_friction_away_from_rest_and_zero_at_rest():
 
 
 def test_batch_evaluation_equals_one_by_one():
-    X = np.random.default_rng(3).uniform(0, 100, (7, 12))
+    X = decode(np.random.default_rng(3).uniform(size=(7, 12)), "realistic")
     F = evaluate(X, "realistic", evaluator=EVALUATOR)
     for i in range(len(X)):
         np.testing.assert_array_equal(F[i], evaluate(X[i], "realistic", evaluator=EVALUATOR)[0])
@@ -217,7 +236,7 @@ def test_divergence_gets_finite_flagged_penalty():
     assert np.all(np.isfinite(F))
     np.testing.assert_array_equal(F[1], sc.penalty)
     assert F[1].min() > F[0].max()
-    np.testing.assert_array_equal(F[0], evaluate(X[0], sc, evaluator=EVALUATOR)[0])  # neighbours unaffected
+    np.testing.assert_array_equal(F[0], evaluate(X[0], sc, evaluator=EVALUATOR, allow_out_of_bounds=True)[0])
 
 
 def test_paper_table1_gains_lie_outside_the_paper_box_and_inside_the_physics_box():
@@ -227,8 +246,12 @@ def test_paper_table1_gains_lie_outside_the_paper_box_and_inside_the_physics_box
         evaluate(g, "paper", evaluator=EVALUATOR)
     F = evaluate(g, "paper", evaluator=EVALUATOR, allow_out_of_bounds=True)
     assert F.shape == (1, 6) and np.all(np.isfinite(F))
-    # tuned by hand on a real loop, they are stable gains: inside the realistic (stability) box
-    F = evaluate(g, "realistic", evaluator=EVALUATOR)
+    # tuned by hand, for another loop and trajectory: outside realistic's stable gain space (kp up to
+    # 1100 where a maximum sensitivity of 2 allows 587 at most), evaluated only when asked
+    assert not contains(load_scenario("realistic").space, g[None])[0]
+    with pytest.raises(ValueError, match="stable gain space"):
+        evaluate(g, "realistic", evaluator=EVALUATOR)
+    F = evaluate(g, "realistic", evaluator=EVALUATOR, allow_out_of_bounds=True)
     assert F.shape == (1, 6) and np.all(np.isfinite(F)) and np.all(F > 0)
     with pytest.raises(ValueError, match="allowed: paper_table1"):
         reference_gains("nope")

@@ -15,7 +15,7 @@ from puma_bench.model.robots import joint_friction, load_robot, robot_data, robo
 from puma_bench.model.scenario import load_scenario
 from puma_bench.optimise.backends import get_backend
 from puma_bench.problem.interfaces import RunSpec
-from puma_bench.problem.problem import batch_problem, simulate
+from puma_bench.problem.problem import batch_problem, decode, simulate
 from puma_bench.run.results import read_summary
 
 ROBOTS = ["puma560", "ur5", "ur10", "panda", "z1"]
@@ -89,14 +89,18 @@ def test_payload_at_end_effector_adds_its_weight_through_the_jacobian(robot):
 @pytest.mark.parametrize("scenario", ["ideal", "realistic"])
 def test_kernel_matches_pinocchio_on_every_robot(robot, scenario):
     sc = load_scenario(scenario, robot=robot)
-    # the lower 40 % of the box: the box's upper part holds unstable loops that chatter on torque
-    # saturation, where 1e-14 rounding differences grow chaotically (kernel and Pinocchio then part
-    # by ~1e-7); the evaluators' agreement is checked where the trajectory depends smoothly on the data
-    X = np.random.default_rng(7).uniform(sc.gain_lower, 0.4 * sc.gain_upper, (9, sc.n_var))
+    # realistic: anywhere in its stable gain space, every plant variant. (A box with unstable loops
+    # that chatter on torque saturation would let 1e-14 rounding differences grow chaotically; ideal's
+    # box is checked in its lower 40 %, as before.)
+    rng = np.random.default_rng(7)
+    X = decode(rng.uniform(size=(9, sc.n_var)), sc) if sc.space is not None else \
+        rng.uniform(sc.gain_lower, 0.4 * sc.gain_upper, (9, sc.n_var))
     fast = simulate(X, sc, evaluator="numba")
     ref = simulate(X, sc, evaluator="pinocchio")
-    np.testing.assert_array_equal(fast.diverged, ref.diverged)
+    np.testing.assert_array_equal(fast.diverged_variants, ref.diverged_variants)
+    np.testing.assert_allclose(fast.iae_variants, ref.iae_variants, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(fast.iae, ref.iae, rtol=1e-9, atol=1e-12)
+    assert fast.iae_variants.shape[0] == len(sc.plant_models)
     assert fast.iae.shape == (9, N_JOINTS[robot])
 
 
