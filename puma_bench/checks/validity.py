@@ -460,7 +460,8 @@ def _engineering(sc, Gf, Ff, sub, idx, front, F, rng, B, T, reasons) -> tuple[pd
     rows.append({"check": f"(b) error in the last {T['settle_tail']:g} s of a {T['settle_hold']:g} s hold moves "
                           f"> {T['settle_tol']:g} rad and > {T['settle_ratio']:g} x its move over the hold",
                  "front_points": len(pick), "failing": int(bad.sum()),
-                 "worst": f"{np.max(drift):.3g} rad, tail/hold {np.max(ratio):.3g}, {int(turns.max())} direction changes"})
+                 "worst": f"{np.max(drift):.3g} rad, tail/hold {np.max(ratio):.3g}, "
+                          f"{int(turns.max())} direction changes"})
     if bad.any():
         j = int(np.unravel_index(np.argmax(np.where(bad_j, drift, 0)), drift.shape)[1])
         reasons.append(f"(b) not settled after the motion: {int(bad.sum())} of {len(pick)} front points still move by "

@@ -49,7 +49,8 @@ def test_a_missing_or_unknown_key_is_named_with_what_is_allowed():
     with pytest.raises(S.ConfigError) as err:
         S.check(cfg, S.SCENARIO, "scenario")
     assert str(err.value) == "unknown key 'scenario.plant.paylod': nothing reads it; did you mean payload?"
-    with pytest.raises(S.ConfigError, match=r"^scenario.gains.box must be one of fixed, stability, got 'loose'$"):
+    with pytest.raises(S.ConfigError,
+                       match=r"^scenario.gains.box must be one of fixed, stability, stable, got 'loose'$"):
         S.check({**load_group("scenario", "paper"), "gains": {"box": "loose"}}, S.SCENARIO, "scenario")
 
 

@@ -112,7 +112,7 @@ def test_realistic_objectives_are_nonzero_and_coupled():
     x = np.full(12, 50.0)
     y = x.copy()
     y[2], y[8] = 5.0, 2.0          # only joint 3's kp and kd change
-    F = evaluate(np.vstack([x, y]), "realistic", evaluator=EVALUATOR)
+    F = evaluate(np.vstack([x, y]), "realistic", evaluator=EVALUATOR, allow_out_of_bounds=True)
     assert np.all(F > 0)
     assert F[1, 2] > F[0, 2] * 1.5                     # joint 3 tracks worse with weaker gains ...
     for j in (0, 1, 3, 4, 5):                          # ... and every other joint's IAE moves too
@@ -266,14 +266,16 @@ def test_paper_table1_gains_lie_outside_the_paper_box_and_inside_the_physics_box
         (np.r_[np.full(11, 1.0), np.nan], {}, "finite"),
         (np.r_[np.full(11, 1.0), np.inf], {}, "finite"),
         (np.full(12, 101.0), {"scenario": "paper"}, r"outside the search box \[0, 100\]"),
-        (np.full(12, 1e4), {}, r"outside the search box \[0..6880, 0..6770, 0..7460"),
+        (np.full(12, 1e4), {}, r"outside the stable gain space of scenario 'realistic' in rows \[0\]"),
+        (np.full(12, 1e4), {"scenario": "realistic_saturating"}, r"outside the search box \[0..6880, 0..6770, 0..7460"),
         (np.full(12, -1.0), {"allow_out_of_bounds": True}, ">= 0"),
         (
             np.full(12, 1.0),
             {"scenario": "nope"},
-            "unknown scenario 'nope'; allowed: ideal, paper, realistic, realistic_boxbound",
+            "unknown scenario 'nope'; allowed: ideal, paper, realistic, realistic_boxbound, realistic_saturating",
         ),
-        (np.full(12, 1.0), {"evaluator": "matlab"}, "unknown evaluator 'matlab'; allowed: numba, pinocchio"),
+        (np.full(12, 1.0), {"evaluator": "matlab", "allow_out_of_bounds": True},
+         "unknown evaluator 'matlab'; allowed: numba, pinocchio"),
     ],
 )
 def test_bad_input_raises_clear_value_error(X, kwargs, match):

@@ -42,7 +42,8 @@ def test_every_combination_returns_a_valid_front(backend, algorithm, operators):
     n = len(res.X)
     assert res.X.shape == (n, 12) and res.F.shape == (n, 6) and n >= 6
     assert np.all(res.X >= PROBLEM.xl) and np.all(res.X <= PROBLEM.xu)
-    np.testing.assert_array_equal(res.F, evaluate(res.X, "realistic", evaluator=EVALUATOR))  # F belongs to X
+    # F belongs to X: X are the optimiser's variables (the stable space's unit squares), decoded to gains
+    np.testing.assert_array_equal(res.F, evaluate(PROBLEM.decode(res.X), "realistic", evaluator=EVALUATOR))
     front = res.F[res.nondominated]
     assert len(front) >= 1 and not dominates_any(res.F, front).any()
     assert dominates_any(front, res.F[~res.nondominated]).all()
@@ -124,7 +125,7 @@ def test_nsga2_sbx_pm_beats_random_search_at_equal_evaluations(backend):
         res = get_backend(backend).run(PROBLEM, spec(pop_size=40, n_gen=30, seed=seed), rec)
         F = np.vstack([g.new_F for g in rec.gens])
         Xr = np.random.default_rng(1000 + seed).uniform(PROBLEM.xl, PROBLEM.xu, (res.n_evals, 12))
-        Fr = evaluate(Xr, sc, evaluator=EVALUATOR)
+        Fr = evaluate(PROBLEM.decode(Xr), sc, evaluator=EVALUATOR)
         # one normalisation for the pair, from their pooled non-dominated set (ideal -> 0, nadir -> 1,
         # reference point 1.1): the scenario's auto reference point (1.1 x the worst of random gains)
         # puts both fronts in a corner of the box, where their HVs differ in the third digit only

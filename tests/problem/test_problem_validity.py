@@ -14,10 +14,9 @@ from puma_bench.dynamics.simulation import closed_loop
 from puma_bench.model.robots import robot_names
 from puma_bench.model.scenario import inertia_ratio, load_scenario
 from puma_bench.model.stability import characteristic_polynomial, spectral_radius, stability_box
+from puma_bench.model.stable_gains import contains, max_sensitivity
 from puma_bench.model.trajectory import Quintic
-from puma_bench.optimise.backends import get_backend
-from puma_bench.optimise.backends.base import RunSpec
-from puma_bench.problem.problem import batch_problem, evaluate, reference_gains
+from puma_bench.problem.problem import decode, evaluate, reference_gains
 
 T = 0.01
 
@@ -71,8 +70,9 @@ def test_stability_box_is_the_bounding_box_of_the_stable_grid(delay, velocity):
 def test_the_realistic_box_follows_its_rule():
     """dt = 0.01 s, one period of delay, measured velocity: nominal kp <= 2490, kd <= 99.9 (cf. the
     facts measured for the issue: kp up to ~2,500, kd up to ~100), divided per joint by the
-    model-to-plant inertia ratio and widened by the margin of conf/scenario/realistic.yaml."""
-    sc = load_scenario("realistic")
+    model-to-plant inertia ratio and widened by the margin: the box rule of the former problem
+    (conf/scenario/realistic_saturating.yaml; realistic has a stable gain space instead)."""
+    sc = load_scenario("realistic_saturating")
     assert (sc.delay_periods, sc.velocity, sc.control, sc.dt) == (1, "measured", "zoh", 0.01)
     assert stability_box(0.01, 1, "measured") == (2490.0, 99.9)
     alpha = inertia_ratio(sc.controller_model, sc.plant_model, sc.reference, sc.dt)
@@ -100,7 +100,7 @@ def double_integrator_scenario(delay: int, velocity: str, resolution: float = 0.
     base = load_scenario("ideal")
     return dataclasses.replace(
         base, control="zoh", delay_periods=delay, velocity=velocity, encoder_resolution=resolution,
-        controller_model=model, plant_model=model.copy(), friction=None, torque_limit=None, substeps=2,
+        controller_model=model, plant_models=(model.copy(),), friction=None, torque_limit=None, substeps=2,
         reference=Quintic(np.array([-0.4, 0.2]), np.array([0.7, -0.5]), 1.0), n_samples=150,
         gain_lower=np.zeros(4), gain_upper=np.array([1e4, 1e4, 300.0, 300.0]), hv_reference=np.ones(2))
 
@@ -161,7 +161,8 @@ def test_box_edge_separates_bounded_from_growing_error_in_simulation():
 
 
 def test_uniform_gains_have_an_interior_optimum_and_far_gains_are_worse():
-    sc = load_scenario("realistic")
+    # the former problem's box (realistic's space is bounded by its margins: tests/model/test_stable_gains.py)
+    sc = load_scenario("realistic_saturating")
     kp_max, kd_max = sc.gain_upper[:6].min(), sc.gain_upper[6:].min()   # the family stays in every joint's box
     kps = np.linspace(0.02, 1.0, 99) * kp_max
     X = np.column_stack([np.repeat(kps[:, None], 6, 1), np.repeat(2 * np.sqrt(kps)[:, None], 6, 1)])
@@ -180,25 +181,21 @@ def test_uniform_gains_have_an_interior_optimum_and_far_gains_are_worse():
 @pytest.mark.parametrize("robot", robot_names())
 def test_every_objective_is_alive_on_random_in_box_gains(robot):
     sc = load_scenario("realistic", robot=robot)
-    X = np.random.default_rng(0).uniform(sc.gain_lower, sc.gain_upper, (200, sc.n_var))
+    X = decode(np.random.default_rng(0).uniform(size=(200, sc.n_var)), sc)   # uniform in the stable space
     F, div = evaluate(X, sc, robot=robot, return_diverged=True)
-    assert (~div).sum() >= 20
-    span = np.ptp(F[~div], axis=0)
-    assert np.all(span > 0.1), span                     # > 1 mrad of mean error over the 100 samples
+    assert not div.any()                                 # every point of the space is a stable loop
+    span = np.ptp(F, axis=0)
+    assert np.all(span > 0.1), span                     # > 0.5 mrad of mean error over the 200 samples
 
 
-def test_paper_table1_does_not_dominate_a_default_nsga2_front():
-    problem = batch_problem("realistic")
-    spec = RunSpec(algorithm=load_group("algorithm", "nsga2"), operators=load_group("operators", "sbx_pm"),
-                   pop_size=100, n_gen=100, seed=0)
-
-    class Nothing:
-        def on_generation(self, gen):
-            pass
-
-    res = get_backend("pymoo").run(problem, spec, Nothing())
-    front = res.F[res.nondominated]
-    table1 = evaluate(reference_gains("paper_table1"), "realistic")[0]
-    dominated = np.all(table1 <= front, axis=1) & np.any(table1 < front, axis=1)
-    assert not dominated.any()
-    assert len(front) >= 10
+def test_paper_table1_lies_outside_the_stable_space_where_it_misses_the_margin():
+    """The paper's hand-tuned gains (for another loop and trajectory) are stiffer on joints 1-3 than
+    the margins allow: a maximum sensitivity above realistic's bound of 2 at some payload. Whatever
+    IAE they win against the front is bought with robustness (the validity check lists them as a
+    probe outside the space)."""
+    sc = load_scenario("realistic")
+    g = reference_gains("paper_table1")
+    assert not contains(sc.space, g[None])[0]
+    ms = max(max_sensitivity(a * g[j], a * g[6 + j], sc.dt, sc.delay_periods, sc.velocity)
+             for j in range(3) for a in np.linspace(sc.space.alphas[j, 0], 1.0, 9))
+    assert ms > load_group("scenario", "realistic")["gains"]["ms_max"]
