@@ -77,7 +77,8 @@ def demo_run(run_dir: Path, pop: int = 60, n_gen: int = 40, seed: int = 0) -> Pa
     tracker = RerunTracker({"population_every": 1})
     tracker.start(meta)
     t0 = time.perf_counter()
-    X = rng.uniform(sc.gain_lower, sc.gain_upper, (pop, 2 * n))
+    lo, hi = problem.xl, problem.xu      # the optimiser's variables (realistic: the stable space's unit squares)
+    X = rng.uniform(lo, hi, (pop, 2 * n))
     F, div = problem.evaluate(X)
     archive = np.empty((0, n))
     n_evals = pop
@@ -85,8 +86,8 @@ def demo_run(run_dir: Path, pop: int = 60, n_gen: int = 40, seed: int = 0) -> Pa
     for g in range(n_gen + 1):
         if g > 0:
             parents = X[rng.integers(0, pop, pop)]
-            kids = np.clip(parents + rng.normal(0, 6.0, parents.shape) * (rng.random(parents.shape) < 0.3),
-                           sc.gain_lower, sc.gain_upper)
+            kids = np.clip(parents + rng.normal(0, 0.06, parents.shape) * (hi - lo) * (rng.random(parents.shape) < 0.3),
+                           lo, hi)
             kF, kdiv = problem.evaluate(kids)
             n_evals += pop
             newF, newdiv = kF, kdiv
@@ -104,11 +105,12 @@ def demo_run(run_dir: Path, pop: int = 60, n_gen: int = 40, seed: int = 0) -> Pa
             n_diverged=int(newdiv.sum()), f_min=F.min(0), f_median=np.median(F, 0),
             wall_time=time.perf_counter() - t0, rank=rank, best=best_compromise(F),
         )
-        gen = Generation(g, n_evals, X, F, div, X, newF, newdiv, stats.wall_time, stats.wall_time)
+        gains = problem.decode(X)         # the tracker shows gains
+        gen = Generation(g, n_evals, gains, F, div, gains, newF, newdiv, stats.wall_time, stats.wall_time)
         tracker.log_generation(gen, stats)
-    best = X[best_compromise(F)]
+    best = problem.decode(X)[best_compromise(F)]
     sim = closed_loop(sc, best[None, :], record=True)
-    result = RunResult(X, F, div, nondominated_ranks(F) == 0, n_evals, time.perf_counter() - t0, 0.0)
+    result = RunResult(problem.decode(X), F, div, nondominated_ranks(F) == 0, n_evals, time.perf_counter() - t0, 0.0)
     tracker.finish(result, best, sim, sc)
     tracker.close()
     return tracker.path

@@ -28,7 +28,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from puma_bench.core.settings import REPORT, STUDY, ConfigError, check, parse_levels
 from puma_bench.model.scenario import load_scenario
-from puma_bench.problem.problem import evaluate, hv_reference, reference_gains
+from puma_bench.model.stable_gains import contains
+from puma_bench.problem.problem import decode, evaluate, hv_reference, reference_gains, variable_box
 
 from .callbacks import report_question
 from .compose_cache import install
@@ -105,15 +106,16 @@ def fixed_baselines(robot: str, scenario: str, n_uniform: int | None = None) -> 
     * the best uniform gain vector: gains lo + s (hi - lo) for s on the grid of conf/validity.yaml
       (``budget.n_uniform`` points in (0, 1]), the one of highest HV w.r.t. the problem's reference
       point (as in ``puma_bench.checks.validity``); diverged gains excluded;
-    * the paper's Table 1 gains, when the robot has them (PUMA 560) and they lie in the box."""
+    * the paper's Table 1 gains, when the robot has them (PUMA 560) and they lie in the search space.
+    The uniform family is uniform in the optimisers' variables (the stable space's unit squares, or the box)."""
     from puma_bench.checks.validity import load_settings
     from puma_bench.indicators.metrics import hypervolume
 
     sc = load_scenario(scenario, robot=robot)
     ref = hv_reference(sc)       # the same "auto" point as the runs (computed once per process)
     n = int(n_uniform or load_settings()["budget"]["n_uniform"])
-    lo, hi = np.asarray(sc.gain_lower, float), np.asarray(sc.gain_upper, float)
-    U = lo + np.linspace(0.0, 1.0, n + 1)[1:, None] * (hi - lo)
+    lo, hi = variable_box(sc)
+    U = decode(lo + np.linspace(0.0, 1.0, n + 1)[1:, None] * (hi - lo), sc)
     F, D = evaluate(U, scenario=sc, return_diverged=True)
     hv = [hypervolume(f[None], ref) if not d else -1.0 for f, d in zip(F, D)]
     out = {"best uniform gains": np.asarray(F[int(np.argmax(hv))], float)}
@@ -121,7 +123,9 @@ def fixed_baselines(robot: str, scenario: str, n_uniform: int | None = None) -> 
         g = np.asarray(reference_gains("paper_table1", robot=robot), float)
     except (KeyError, ValueError):
         g = None
-    if g is not None and g.shape == lo.shape and np.all(g >= lo) and np.all(g <= hi):
+    inside = g is not None and g.shape == lo.shape and (
+        contains(sc.space, g[None])[0] if sc.space is not None else bool(np.all(g >= lo) & np.all(g <= hi)))
+    if inside:
         out["paper Table 1"] = np.asarray(evaluate(g[None], scenario=sc)[0], float)
     return out
 

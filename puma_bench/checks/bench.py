@@ -35,7 +35,7 @@ from puma_bench.dynamics.simulation import RowDynamics, SimResult, closed_loop
 from puma_bench.model.scenario import Scenario, load_scenario
 from puma_bench.optimise.backends import get_backend
 from puma_bench.optimise.backends.base import RunSpec
-from puma_bench.problem.problem import batch_problem, evaluate
+from puma_bench.problem.problem import batch_problem, decode, evaluate, variable_box
 from puma_bench.tracking.rerun_tracker import RerunTracker
 
 
@@ -44,6 +44,12 @@ def loop_closed_loop(scenario: Scenario, X: np.ndarray) -> SimResult:
     with pin.rnea / pin.aba per call (``RowDynamics``): same algorithm, same numbers, no batching."""
     runs = [closed_loop(scenario, X[i:i + 1], dynamics=RowDynamics) for i in range(X.shape[0])]
     return SimResult(np.vstack([r.iae for r in runs]), np.concatenate([r.diverged for r in runs]))
+
+
+def sample_gains(sc: Scenario, n: int, rng: np.random.Generator) -> np.ndarray:
+    """n gain vectors as a run draws them: uniform in the optimisers' variables, decoded."""
+    lo, hi = variable_box(sc)
+    return decode(rng.uniform(lo, hi, (n, sc.n_var)), sc)
 
 
 def _best_time(fn, repeats: int) -> float:
@@ -60,14 +66,16 @@ def section_kernel(args) -> None:
 
     sc = load_scenario(args.scenario)
     rng = np.random.default_rng(0)
-    print(f"== closed-loop simulations/s, scenario {sc.name!r} ({sc.control}, RK4 x {sc.substeps} substeps, "
-          f"{sc.n_samples} samples), best of {args.repeats} (round robin); machine: {os.cpu_count()} cores, "
+    V = len(sc.plant_models)
+    print(f"== closed-loop evaluations/s, scenario {sc.name!r} ({sc.control}, RK4 x {sc.substeps} substeps, "
+          f"{sc.n_samples} samples, {V} plant variant(s): one evaluation = {V} simulations), best of "
+          f"{args.repeats} (round robin); machine: {os.cpu_count()} cores, "
           f"load average {os.getloadavg()[0]:.1f} at start")
     t_warm = kernel.warmup() + kernel.warmup(parallel=True)
     print(f"   (kernel warm-up / cache load: {t_warm:.2f} s, not timed below)")
     rows = []
     for N in args.sizes:
-        X = rng.uniform(sc.gain_lower, sc.gain_upper, (N, sc.n_var))
+        X = sample_gains(sc, N, rng)
         n_loop = min(N, args.loop_subset)
         runs = {
             "kernel 1t": (N, lambda: kernel.closed_loop(sc, X, num_threads=1)),
@@ -96,6 +104,9 @@ def section_kernel(args) -> None:
     print(
         f"   kernel/batched: 1 thread / 2 threads; batched/loop: 1 thread; load average {os.getloadavg()[0]:.1f} at end"
     )
+    k1 = rows[-1][2]["kernel 1t"]
+    print(f"   per evaluation: {V} simulations x {sc.n_samples} samples; kernel 1 thread at N = {rows[-1][0]}: "
+          f"{k1:.0f} evaluations/s = {V * k1:.0f} simulations/s = {V * k1 * sc.n_samples / 1e6:.2f} M samples/s")
 
 
 _COMPILE_SNIPPET = (
@@ -182,7 +193,7 @@ def section_tracking(args) -> None:
 def section_api(args) -> None:
     """``evaluate(X, "realistic")`` (a scenario name) against ``evaluate(X, loaded_scenario)`` at N = 200."""
     sc = load_scenario(args.scenario)
-    X = np.random.default_rng(0).uniform(sc.gain_lower, sc.gain_upper, (200, sc.n_var))
+    X = sample_gains(sc, 200, np.random.default_rng(0))
     evaluate(X, args.scenario)   # kernel loaded, name cached: what every later call sees
     best = {"name": np.inf, "loaded": np.inf}
     for _ in range(max(args.repeats, 5)):   # alternating: load bursts on the shared machine hit both alike
@@ -201,7 +212,7 @@ def _kernel_time(n_runs: int, pop_size: int, n_gen: int, scenario: str) -> float
     sc = load_scenario(scenario)
     kernel.warmup()
     rng = np.random.default_rng(0)
-    batches = [rng.uniform(sc.gain_lower, sc.gain_upper, (pop_size, sc.n_var)) for _ in range(n_gen + 1)]
+    batches = [sample_gains(sc, pop_size, rng) for _ in range(n_gen + 1)]
     t0 = time.perf_counter()
     for _ in range(n_runs):
         for X in batches:

@@ -72,14 +72,19 @@ def test_hv_reference_adapter_is_the_paper_reference_point():
 
 def test_probes_include_scaled_uniform_vectors_and_table1():
     sc = load_scenario("paper")
-    probes = dict(v._probes(sc, [2.0, 10.0], "puma560"))
+    probes = dict(v._probes(sc, [2.0, 10.0], "puma560", np.zeros(12)))
     np.testing.assert_allclose(
         probes["kp=10*kp_max, kd=2*sqrt(kp)"], np.r_[np.full(6, 1000.0), np.full(6, 2 * 1000.0**0.5)]
     )
     np.testing.assert_allclose(probes["kp=1*kp_max, kd=2*kd_max"], np.r_[np.full(6, 100.0), np.full(6, 200.0)])
     assert "kp=1*kp_max, kd=1*kd_max" not in probes       # the in-box corner is a baseline, not a probe
     assert len(probes) == 2 + (3 * 3 - 1) + 1
-    assert "paper Table 1" not in dict(v._probes(load_scenario("realistic", robot="ur5"), [2.0], "ur5"))
+    assert "paper Table 1" not in dict(v._probes(load_scenario("realistic", robot="ur5"), [2.0], "ur5", np.ones(12)))
+    # a stable space: the best compromise scaled beyond it
+    best = np.r_[np.full(6, 100.0), np.full(6, 10.0)]
+    stable = dict(v._probes(load_scenario("realistic"), [2.0], "puma560", best))
+    np.testing.assert_allclose(stable["best compromise, kp x 2"], np.r_[np.full(6, 200.0), np.full(6, 10.0)])
+    np.testing.assert_allclose(stable["best compromise, kp and kd x 2"], 2 * best)
 
 
 def test_nominal_radius_closed_forms():
@@ -168,7 +173,7 @@ def test_baselines_are_on_the_hv_normalisation(paper):
     corner = v.evaluate(sc.gain_upper, sc)[0] / v.hv_reference(sc)
     inside = corner < 1
     expected = np.prod(1 - corner) if inside.all() else 0.0
-    assert b.loc["corner point (all gains at the upper bound)", "hv"] == pytest.approx(expected, rel=1e-12)
+    assert b.loc["corner point (all variables at the upper bound)", "hv"] == pytest.approx(expected, rel=1e-12)
     assert ((b["hv"] >= 0) & (b["hv"] <= 1)).all()
 
 
@@ -177,7 +182,27 @@ def test_new_realistic_passes_for_every_robot(robot):
     res = v.check_validity(robot, "realistic", seed=0)        # the default budget: the verdict is the product
     assert res.passed, "\n".join(res.reasons)
     o = res.tables["objectives"]
-    assert (o["span_random"] > 0.1).all() and not o["box_bound"].any()
-    assert (res.tables["probes"].query("not in_box")["front_dominated"] == 0).all()
+    assert (o["span_random"] > 0.1).all() and "box_bound" not in o   # a stable space's faces are margins
+    e = res.tables["engineering"].set_index("check")
+    assert (e["failing"] == 0).all() and len(e) == 4                 # (a) (b) (c) checked, (d) reported
+    assert not res.tables["probes"]["in_box"].any()                   # every probe lies outside the space
+    m = res.tables["margins"]
+    feasible = m[m["note"] == ""]
+    assert len(feasible) >= 3 and feasible["ms_max"].is_monotonic_increasing
+    iae = feasible[[f"IAE_{j + 1}" for j in range(len(o))]].astype(float).to_numpy()
+    assert (np.diff(iae, axis=0) < 0).all()                           # the optimum moves with the margin
+
+
+def test_the_panda_passes_from_random_starts_at_the_study_cell():
+    res = v.check_validity("panda", "realistic", seed=0, pop_size=32, n_gen=32)
+    assert res.passed, "\n".join(res.reasons)
+
+
+def test_the_former_problem_fails_with_what_an_engineer_checks():
+    res = v.check_validity("puma560", "realistic_saturating", seed=0, pop_size=40, n_gen=20)
+    text = v.format_text(res)
+    for check in ("(a) unsaturated divergence", "(b) not settled after the motion", "(c) nominally unstable"):
+        assert any(r.startswith(check) for r in res.reasons), check
+        assert f"FAIL: {check}" in text
 
 
