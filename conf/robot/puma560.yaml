@@ -38,6 +38,26 @@ inertia:                                                     # kg m^2 about the 
   - [1.8e-3, 1.3e-3, 1.8e-3, 0.0, 0.0, 0.0]
   - [0.3e-3, 0.4e-3, 0.3e-3, 0.0, 0.0, 0.0]
   - [0.15e-3, 0.15e-3, 0.04e-3, 0.0, 0.0, 0.0]
+# Published inertias that no rigid body has, kept as published so that the model is the literature's
+# (and [RTB]'s, which the tests compare against): the robot file check (puma_bench.core.robot_schema)
+# refuses a link's inertia that is not positive definite (the zero tensor for a massless link) or whose
+# principal moments break the triangle inequality I1 + I2 >= I3, unless the link is listed here with the
+# rules it waives and why. A negative principal moment is never waived. Links are numbered from 1.
+inertia_exceptions:
+  - link: 1
+    waive: [positive_definite, triangle_inequality]
+    reason: >-
+      [AKB86]/[CA94] give link 1 only its moment about joint 1's axis (Iyy of DH frame 1, 0.35 kg m^2);
+      its mass and other moments are unpublished (0 in [RTB]). Joint 1 turns about the fixed vertical
+      axis and the centre of mass is on it, so no other component of link 1 enters any joint torque:
+      the body is that one moment, a rotor inertia.
+  - link: 3
+    waive: [triangle_inequality]
+    reason: >-
+      Link 3's moments as published in [AKB86] and kept in [CA94]'s consensus set and [RTB] (Ixx 0.066,
+      Iyy 0.086, Izz 0.0125 kg m^2, principal in DH frame 3): 0.0125 + 0.066 < 0.086, which no rigid
+      body has. Kept so that the model is the published one that results are compared with; a simulator
+      that checks rigid bodies refuses it (MuJoCo's compiler: "inertia must satisfy A + B >= C").
 motor_inertia: [200.0e-6, 200.0e-6, 200.0e-6, 33.0e-6, 33.0e-6, 33.0e-6]   # Jm, kg m^2 [CA94]
 gear_ratio: [-62.6111, 107.815, -53.7063, 76.0364, 71.923, 76.686]  # G [CA94]
 viscous_friction: [1.48e-3, 0.817e-3, 1.38e-3, 71.2e-6, 82.6e-6, 36.7e-6]  # B, N m s/rad motor side [CA94]

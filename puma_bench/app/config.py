@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 
 from puma_bench.core.paths import conf_dir
+from puma_bench.core.robot_schema import check_robot
 from puma_bench.core.settings import (  # noqa: F401 (re-exported)
     RUN,
     SEED_MAX,
@@ -66,6 +67,7 @@ def validate(cfg: Mapping[str, Any]) -> None:
     backends = available_backends()   # read when validating: a back end installed since import counts
     if backend not in backends:
         raise ConfigError(f"backend.name must be one of {', '.join(backends)}, got {backend!r}")
+    check_robot(cfg["robot"])   # its own message before the scenario's, which builds the robot's models
     try:
         scenario = load_scenario(cfg["scenario"], robot=cfg["robot"])
         resolve_config(cfg["operators"], scenario.n_var)

@@ -10,7 +10,9 @@ knows it and raises the same error type.
 
 One schema per config group, named after it: :data:`RUN` (``conf/config.yaml``'s own keys),
 :data:`SCENARIO`, :data:`OPERATORS`, :data:`TRACKING` (per tracker), :data:`REPORT` (the sweep report's
-question), :data:`VALIDITY` (conf/validity.yaml), :data:`STUDY`.
+question), :data:`VALIDITY` (conf/validity.yaml), :data:`STUDY`; the robot files' (conf/robot/) is
+:data:`puma_bench.core.robot_schema.ROBOT`, with the physical rules across its keys (kept apart for the
+module size budget).
 ``tests/core/test_settings.py`` checks that every file of those groups holds exactly the keys its schema
 names. Back ends check their own options (``Backend.check``): a plugin brings its own settings.
 """
@@ -85,17 +87,20 @@ class Int(Rule):
 
 @dataclass(frozen=True)
 class Num(Rule):
-    """A finite number in an interval: [lo, hi], ``lo_open`` makes it (lo, ...; hi None: to inf)."""
-    lo: float
+    """A finite number in an interval: [lo, hi], ``lo_open`` makes it (lo, ...; None: no end)."""
+    lo: float | None
     hi: float | None = None
     lo_open: bool = False
 
     def text(self) -> str:
-        hi = "inf)" if self.hi is None else f"{self.hi:g}]"
-        return f"a finite number in {'(' if self.lo_open else '['}{self.lo:g}, {hi}"
+        if self.lo is None and self.hi is None:
+            return "a finite number"
+        lo = "(-inf" if self.lo is None else f"{'(' if self.lo_open else '['}{self.lo:g}"
+        return f"a finite number in {lo}, {'inf)' if self.hi is None else f'{self.hi:g}]'}"
 
     def ok(self, v) -> bool:
-        return _is_num(v) and math.isfinite(v) and (v > self.lo if self.lo_open else v >= self.lo) \
+        return _is_num(v) and math.isfinite(v) \
+            and (self.lo is None or (v > self.lo if self.lo_open else v >= self.lo)) \
             and (self.hi is None or v <= self.hi)
 
     def convert(self, v) -> float:
@@ -174,6 +179,41 @@ class Nums(Rule):
 
 
 @dataclass(frozen=True)
+class Vec(Rule):
+    """A list of ``size`` items (None: any length), each checked by ``item`` under its index (robot.mass.1)."""
+    item: Rule
+    size: int | None = None
+
+    def text(self) -> str:
+        return f"a list of {self.size if self.size is not None else 'items'} ({self.item.text()})"
+
+    def ok(self, v) -> bool:
+        return isinstance(v, (list, tuple)) and (self.size is None or len(v) == self.size) \
+            and all(self.item.ok(x) for x in v)
+
+    def __call__(self, v, key: str) -> list:
+        if not isinstance(v, (list, tuple)) or (self.size is not None and len(v) != self.size):
+            raise ConfigError(f"{key} must be {self.text()}, got {v!r}")
+        return [self.item(x, f"{key}.{i}") for i, x in enumerate(v)]
+
+
+@dataclass(frozen=True)
+class Optional(Rule):
+    """A key that may be left out (``absent``: what leaving it out means); present, ``rule`` checks it."""
+    rule: Rule
+    absent: str
+
+    def text(self) -> str:
+        return f"{self.rule.text()}, or left out ({self.absent})"
+
+    def ok(self, v) -> bool:
+        return self.rule.ok(v)
+
+    def __call__(self, v, key: str):
+        return self.rule(v, key)
+
+
+@dataclass(frozen=True)
 class Names(Rule):
     """A non-empty list of distinct names out of ``allowed`` (e.g. the factors a report compares)."""
     allowed: tuple
@@ -231,6 +271,12 @@ class Either(Rule):
 
     def convert(self, v):
         return next(r.convert(v) for r in self.rules if r.ok(v))
+
+    def __call__(self, v, key: str):
+        if isinstance(v, (list, tuple)) and not self.ok(v):   # a list's own rule names the item at fault
+            for rule in (r for r in self.rules if isinstance(r, Vec)):
+                rule(v, key)
+        return super().__call__(v, key)
 
 
 def parse_levels(items, key: str) -> dict[str, str]:
@@ -307,6 +353,8 @@ def check(cfg: Any, schema: Mapping[str, Any], where: str, *, context: str = "",
     out = {}
     for key, rule in schema.items():
         full = f"{where}.{key}" if where else key
+        if key not in cfg and isinstance(rule, Optional):
+            continue
         if key not in cfg:
             raise ConfigError(f"{full} is missing{context}; it must be {rule.text()}")
         out[key] = rule(cfg[key], full)

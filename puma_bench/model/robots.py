@@ -17,6 +17,8 @@ import numpy as np
 import pinocchio as pin
 
 from puma_bench.core.paths import group_options, load_group, to_plain
+from puma_bench.core.robot_schema import check_robot, inertia_faults
+from puma_bench.core.settings import ConfigError
 
 
 @dataclass(frozen=True)
@@ -41,10 +43,9 @@ def _inertia(mass: float, com, inertia6) -> pin.Inertia:
 
 
 def robot_data(robot: str | Mapping = "puma560") -> dict:
-    """The robot's parameters: ``conf/robot/<name>.yaml`` as a dict, or a mapping passed through."""
-    if isinstance(robot, str):
-        return load_group("robot", robot)
-    return to_plain(robot)
+    """The robot's parameters, checked (:func:`puma_bench.core.robot_schema.check_robot`: a bad value is
+    one ConfigError naming its key, before any model is built): ``conf/robot/<name>.yaml`` or a mapping."""
+    return check_robot(load_group("robot", robot) if isinstance(robot, str) else to_plain(robot))
 
 
 def robot_names() -> list[str]:
@@ -54,12 +55,7 @@ def robot_names() -> list[str]:
 def load_robot(robot: str | Mapping = "puma560", payload: float = 0.0) -> pin.Model:
     """The robot's model with a point mass ``payload`` (kg) at its end-effector frame."""
     data = robot_data(robot)
-    source = data.get("source")
-    if source == "dh":
-        return model_from_dh(data, payload=payload)
-    if source == "urdf":
-        return model_from_urdf(data, payload=payload)
-    raise ValueError(f"robot.source must be one of dh, urdf; got {source!r}")
+    return (model_from_dh if data["source"] == "dh" else model_from_urdf)(data, payload=payload)
 
 
 def _urdf_path(subpath: str) -> Path:
@@ -69,10 +65,12 @@ def _urdf_path(subpath: str) -> Path:
 def model_from_urdf(data: Mapping, payload: float = 0.0) -> pin.Model:
     """A serial arm from an example-robot-data URDF: the joints listed in ``data["joints"]`` are kept
     (in that order, which must be the chain order), every other joint is locked at its neutral
-    position (e.g. the Panda's fingers); armature and gravity from the config."""
+    position (e.g. the Panda's fingers); armature and gravity from the config. ``data``: a checked robot
+    file (:func:`robot_data`)."""
     if not np.isfinite(payload) or payload < 0:
         raise ValueError(f"payload must be a finite mass >= 0 kg, got {payload!r}")
     full = pin.buildModelFromUrdf(str(_urdf_path(data["urdf"])))
+    _check_urdf_inertias(full, data["urdf"])
     keep = list(data["joints"])
     missing = [j for j in keep if not full.existJointName(j)]
     if missing:
@@ -92,42 +90,29 @@ def model_from_urdf(data: Mapping, payload: float = 0.0) -> pin.Model:
     return model
 
 
-def _positive_numbers(value, n: int) -> np.ndarray | None:
-    """``value`` as n positive finite numbers, or None if it is not that."""
-    try:
-        out = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return None
-    return out if out.shape == (n,) and np.all(np.isfinite(out) & (out > 0)) else None
+def _check_urdf_inertias(model: pin.Model, urdf: str) -> None:
+    """Every body of a URDF a rigid body's (the rules of the DH files' inertias, no exception): the
+    URDF's inertias are not in the robot file, so they are checked as it is read."""
+    for name, inertia in zip(model.names[1:], model.inertias[1:]):
+        faults = inertia_faults(inertia.mass, np.linalg.eigvalsh(inertia.inertia))
+        if faults:
+            raise ConfigError(f"robot.urdf must be a URDF of rigid bodies, got {urdf!r}: the inertia of the body "
+                              f"of {name} must be {next(iter(faults.values()))}")
 
 
 def torque_limits(robot: str | Mapping = "puma560") -> np.ndarray:
     """Symmetric joint torque limits, N m (the config's list, or the URDF's effort limits)."""
     data = robot_data(robot)
-    limits = data["torque_limits"]
-    effort = np.array(load_robot(data).effortLimit, dtype=float)
-    if limits == "from_urdf":
-        return effort
-    out = _positive_numbers(limits, len(effort))
-    if out is None:
-        raise ValueError(
-            f"robot.torque_limits must be from_urdf or {len(effort)} positive numbers (N m), got {limits!r}"
-        )
-    return out
+    if data["torque_limits"] == "from_urdf":
+        return np.array(load_robot(data).effortLimit, dtype=float)
+    return np.asarray(data["torque_limits"], dtype=float)   # one per joint, > 0 (robot_schema.ROBOT)
 
 
 def torque_rate_limits(robot: str | Mapping = "puma560") -> np.ndarray | None:
     """Joint torque-rate limits of the robot's drives, N m/s (``torque_rate_limits`` of the robot
     file: n positive numbers), or None where the file gives none or null (no published limit)."""
-    data = robot_data(robot)
-    if data.get("torque_rate_limits") is None:
-        return None
-    n = load_robot(data).nv
-    out = _positive_numbers(data["torque_rate_limits"], n)
-    if out is None:
-        raise ValueError(f"robot.torque_rate_limits must be {n} positive numbers (N m/s), "
-                         f"got {data['torque_rate_limits']!r}")
-    return out
+    limits = robot_data(robot).get("torque_rate_limits")
+    return None if limits is None else np.asarray(limits, dtype=float)
 
 
 def puma560(payload: float = 0.0) -> pin.Model:
@@ -144,7 +129,8 @@ def puma560(payload: float = 0.0) -> pin.Model:
 
 
 def model_from_dh(data: dict, payload: float = 0.0) -> pin.Model:
-    """Build a serial revolute-chain model from a standard-DH parameter dict (see puma560.yaml)."""
+    """Build a serial revolute-chain model from a standard-DH parameter dict (see puma560.yaml): a
+    checked robot file (:func:`robot_data`)."""
     if not np.isfinite(payload) or payload < 0:
         raise ValueError(f"payload must be a finite mass >= 0 kg, got {payload!r}")
     dh = data["dh"]

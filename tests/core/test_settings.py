@@ -13,6 +13,7 @@ import yaml
 
 from puma_bench.core import settings as S
 from puma_bench.core.paths import conf_dir, group_options, load_group
+from puma_bench.core.robot_schema import ROBOT
 
 PKG = Path(__file__).resolve().parents[2] / "puma_bench"
 
@@ -64,6 +65,9 @@ def test_a_missing_or_unknown_key_is_named_with_what_is_allowed():
     (S.Text(name=True), ["run.rrd", "a b"], ["", "../x", "a/b", ".", " x", "a\\b"]),
     (S.Ints(3, 1), [[1, 2, 3], [4, 5, 6]], [[1, 1, 2], [0, 1, 2], [1, 2], [1, 2, 3.0], "123", [[1], [2], [3]]]),
     (S.Nums(), [[1.0, 2], [3]], [[], [0, 1], [1, math.inf], [True]]),
+    (S.Num(None), [-1e300, 0, 7], [math.nan, math.inf, -math.inf, True, None]),
+    (S.Num(None, 0), [-5, 0], [1e-9, math.nan, -math.inf]),
+    (S.Vec(S.Num(None), 3), [[0, 1, 2], (1.0, 2.0, 3.0)], [[0, 1], [0, 1, 2, 3], "abc", None]),
     (S.Either((S.OneOf(("auto",)), S.Int(1))), ["auto", 1, 8], ["Auto", 0, 1.5]),
     (S.Names(("operators", "pop_size")), [["operators"], ["operators", "pop_size"]],
      [[], ["operators", "operators"], "operators", ["operatrs"], [""], [1]]),
@@ -77,6 +81,20 @@ def test_rules_accept_what_they_say_and_name_the_key(rule, good, bad):
         with pytest.raises(S.ConfigError) as err:
             rule(v, "some.key")
         assert str(err.value).startswith("some.key must be ") and str(err.value).endswith(f", got {v!r}")
+
+
+def test_a_list_names_its_item_at_fault_and_an_optional_key_may_be_left_out():
+    with pytest.raises(S.ConfigError, match=r"^g.1 must be a finite number, got nan$"):
+        S.Vec(S.Num(None), 3)([0.0, math.nan, 1.0], "g")
+    with pytest.raises(S.ConfigError, match=r"^t.2 must be a finite number in \(0, inf\), got 0$"):   # inside Either
+        S.Either((S.OneOf(("from_urdf",)), S.Vec(S.Num(0, lo_open=True))))([1, 2, 0], "t")
+    schema = {"a": S.Int(0), "b": S.Optional(S.Int(0), "none")}
+    assert S.check({"a": 1}, schema, "x") == {"a": 1}
+    assert S.check({"a": 1, "b": 2}, schema, "x") == {"a": 1, "b": 2}
+    with pytest.raises(S.ConfigError, match=r"^x.b must be an integer >= 0, got -1$"):
+        S.check({"a": 1, "b": -1}, schema, "x")
+    with pytest.raises(S.ConfigError, match=r"^x.a is missing; it must be an integer >= 0$"):
+        S.check({"b": 1}, schema, "x")
 
 
 def test_either_names_every_alternative():
@@ -99,7 +117,7 @@ def _schema_keys(schema) -> set[str]:
 def test_no_module_holds_a_numeric_default_of_a_configured_key():
     """``cfg.get("print_every", 1)`` would be a second source of a value conf/ holds (and could drift)."""
     keys = set().union(*(_schema_keys(s) for s in (S.RUN, S.SCENARIO, S.OPERATORS, S.TRACKING, S.REPORT,
-                                                    S.VALIDITY, S.STUDY)))
+                                                    S.VALIDITY, S.STUDY, ROBOT)))
     assert {"print_every", "max_jobs", "margin", "dt", "flush_every"} <= keys
     found = []
     for path in sorted(PKG.rglob("*.py")):

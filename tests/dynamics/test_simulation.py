@@ -206,7 +206,7 @@ def test_torque_rate_limits_come_from_the_robot_file_only():
     cfg["plant"]["torque_saturation"] = False
     assert load_scenario(cfg, robot="panda").torque_rate_limit is None
     bad = dict(robot_data("panda"), torque_rate_limits=[1000.0] * 6)
-    with pytest.raises(ValueError, match=r"robot.torque_rate_limits must be 7 positive numbers \(N m/s\)"):
+    with pytest.raises(ValueError, match=r"^robot.torque_rate_limits must be a list of 7 items, one per joint"):
         torque_rate_limits(bad)
 
 
