@@ -1,4 +1,4 @@
-"""Take the README screenshots: a run's two tabs (docs/rerun_run.png, docs/rerun_sim.png) and a
+"""Take the screenshots of docs/recording.md: a run's two tabs (docs/rerun_run.png, docs/rerun_sim.png) and a
 sweep's comparison view (docs/rerun_sweep.png).
 
     .venv/bin/python docs/screenshot.py [--rrd experiments/.../run.rrd] [--sweep experiments/<exp>/<time>]

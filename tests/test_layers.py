@@ -1,4 +1,5 @@
-"""The package's architecture (README, *Layout*), checked on the source with ``ast`` (nothing is imported):
+"""The package's architecture (docs/architecture.md, the README's *Layout* tree), checked on the source with
+``ast`` (nothing is imported):
 
 * no module at the package root but ``__init__`` and ``__main__``: one folder per layer, lowest first
   (:data:`LAYERS`), plus the root command packages (``python -m puma_bench.runs`` ...), entry points
@@ -16,6 +17,7 @@ tree that breaks it.
 from __future__ import annotations
 
 import ast
+import re
 import sys
 from pathlib import Path
 
@@ -25,7 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PKG = "puma_bench"
 PLUGINS = "hydra_plugins"
 
-# Lowest first; a module may import modules of its own layer or of a lower one. Same list as README, *Layout*.
+# Lowest first; a module may import modules of its own layer or of a lower one. Same list as docs/architecture.md
+# and the README's *Layout* tree.
 LAYERS = ["core", "indicators", "model", "dynamics", "problem", "optimise", "run", "tracking", "report", "checks",
           "app"]
 # Root command packages (``python -m puma_bench.<name>``): entry points of the top layer, holding only an
@@ -429,11 +432,17 @@ def test_the_checks_can_fail(tmp_path, case):
     assert check(_tree(tmp_path, files))
 
 
-def test_readme_layout_lists_the_layers():
-    text = (ROOT / "README.md").read_text()
-    layout = text[text.index("## Layout"):]
-    for layer in LAYERS:
-        assert f"`{layer}/`" in layout, layer
+def test_readme_and_architecture_list_the_layers():
+    readme = (ROOT / "README.md").read_text()
+    tree = readme[readme.index("## Layout"):]
+    tree = tree[tree.index("```"):tree.index("```", tree.index("```") + 3)]
+    listed = re.findall(r"^  (\w+)/  ", tree, flags=re.M)   # a layer: one folder, then its description
+    assert listed == LAYERS, f"README's layout tree, lowest first: {listed}"
+    for package in COMMANDS:
+        assert f"{package}/" in tree, package
+    table = (ROOT / "docs" / "architecture.md").read_text()
+    table = table[table.index("## The layers"):]
+    assert re.findall(r"^\| `(\w+)/` \|", table, flags=re.M) == LAYERS, "docs/architecture.md's table, lowest first"
 
 
 def test_tests_mirror_the_layers():

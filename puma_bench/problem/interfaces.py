@@ -1,7 +1,7 @@
 """The data passed between the layers: problem -> back end -> run -> trackers (plain dataclasses).
 
 These types sit in the problem layer so that the problem, the back ends, the run and the trackers
-can all name them without importing one another (see README, *Layout*): the back end reports
+can all name them without importing one another (see docs/architecture.md): the back end reports
 :class:`Generation` s to an :class:`Observer` and returns a :class:`RunResult`; the run tells each
 :class:`Tracker` what happened (:class:`RunMeta`, :class:`GenerationStats`). The back-end protocol
 itself is :class:`puma_bench.optimise.backends.base.Backend`.

@@ -15,7 +15,7 @@
 ``problem.recorder(run_dir, algorithm=..., seed=...)`` returns a :class:`RunRecorder`: evaluate
 through it, report each generation's population, ``finish()``, and the folder holds the same files
 as an app run (written by :func:`puma_bench.run.run.write_run`), ready for ``python -m puma_bench.report``.
-Example: README.md, "Bring your own optimiser".
+Example: docs/usage.md, "Bring your own optimiser".
 """
 
 from __future__ import annotations

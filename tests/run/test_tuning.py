@@ -1,4 +1,4 @@
-"""The problem for any optimiser: README's "Bring your own optimiser" example runs and its runs
+"""The problem for any optimiser: docs/usage.md's "Bring your own optimiser" example runs and its runs
 appear in a report; the three faces of the problem agree with puma_bench.evaluate."""
 
 import json
@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def readme_example() -> str:
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "usage.md").read_text()
     section = text.split("## Bring your own optimiser", 1)[1]
     return re.search(r"```python\n(.*?)```", section, flags=re.S)[1]
 
