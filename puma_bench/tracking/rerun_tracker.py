@@ -25,8 +25,9 @@ What the recording holds (entity paths; timelines ``generation`` and ``evaluatio
 ``sim/angle/joint<j>``                    [desired, actual] joint angle, rad (paper Figs 21-32)
 ``sim/velocity/joint<j>``                 [desired, actual] joint velocity, rad/s
 ``sim/abs_error``                         |q_des - q| per joint, rad (Fig. 34)
-``sim/iae``                               IAE per joint (BarChart, static; Fig. 33)
-``sim/iae_cumulative``                    running IAE sum per joint, rad
+``sim/iae``                               IAE per joint: the objectives, worst over the plant variants (BarChart;
+                                          Fig. 33)
+``sim/iae_cumulative``                    running IAE sum per joint of the shown trajectory (the first variant), rad
 ``sim/torque/joint<j>``                   [applied, +limit, -limit] torque, N m
 ``robot/links``, ``robot/joints``         the chain as line strips through the joint origins, joint points
 ``robot/frames/<frame>``                  Transform3D (+ axes) of every body / operational frame

@@ -242,7 +242,8 @@ def test_sim_time_timeline(recording, scenario, best):
     cum = [c.to_record_batch().to_pydict() for c in
            RrdReader(path).stream().filter(content="/sim/iae_cumulative", is_static=False).to_chunks()]
     last = [v for c in cum for v in c["Scalars:scalars"]][-1]
-    np.testing.assert_allclose(last, best[1].iae[0], rtol=1e-9)
+    # (of the recorded trajectory: the first plant variant's; the objectives are the worst over the variants)
+    np.testing.assert_allclose(last, best[1].iae_variants[0, 0], rtol=1e-9)
     torque = [c.to_record_batch().to_pydict() for c in
               RrdReader(path).stream().filter(content="/sim/torque/joint2", is_static=False).to_chunks()]
     first = [v for c in torque for v in c["Scalars:scalars"]][0]
