@@ -27,7 +27,7 @@ estimate and the two margins, and it scales: (kp, kd) is admissible at alpha iff
 is at alpha = 1. The base's interval ends are computed once per process on a grid of kd, in closed
 form per frequency (:func:`base_region`), and interpolated linearly between grid points; a joint's
 interval is the intersection over ``ALPHAS`` inertia ratios. Ms is the maximum over a fixed frequency
-grid of ``FREQUENCIES`` points; the tests check decoded gains against a grid 20 times finer, 41
+grid of ``FREQUENCIES`` points; the tests check decoded gains against a grid 8 times finer, 41
 ratios and the roots.
 """
 

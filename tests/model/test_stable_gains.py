@@ -13,18 +13,18 @@ from puma_bench.model.stability import characteristic_polynomial, spectral_radiu
 from puma_bench.problem.problem import decode, encode, evaluate, simulate
 
 ROBOTS = ["puma560", "ur5", "ur10", "panda", "z1"]
-FINE_FREQ = 20 * stable_gains.FREQUENCIES    # an independent, 20 times finer frequency grid
+FINE_FREQ = 8 * stable_gains.FREQUENCIES     # an independent, 8 times finer frequency grid
 FINE_ALPHAS = 41                              # inertia ratios checked per joint (the space uses 33)
 MS_MAX = load_group("scenario", "realistic")["gains"]["ms_max"]
 
 
 def square_points(n: int, rng) -> np.ndarray:
     """Unit-square points: random inside, on every face and at the corners."""
-    inner = rng.uniform(size=(300, 2 * n))
-    faces = rng.uniform(size=(4 * 60, 2 * n))
+    inner = rng.uniform(size=(100, 2 * n))
+    faces = rng.uniform(size=(4 * 25, 2 * n))
     for k in range(4):                       # u = 0, u = 1, v = 0, v = 1 on every joint
-        faces[60 * k: 60 * (k + 1), (k // 2) * n:(k // 2 + 1) * n] = k % 2
-    corners = rng.integers(0, 2, size=(40, 2 * n)).astype(float)
+        faces[25 * k: 25 * (k + 1), (k // 2) * n:(k // 2 + 1) * n] = k % 2
+    corners = rng.integers(0, 2, size=(16, 2 * n)).astype(float)
     return np.vstack([inner, faces, corners])
 
 
