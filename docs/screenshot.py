@@ -58,7 +58,9 @@ finally:
 def demo_run(run_dir: Path, pop: int = 60, n_gen: int = 40, seed: int = 0) -> Path:
     """Record a small real optimisation (realistic scenario) into ``run_dir/run.rrd``."""
     from puma_bench.dynamics.simulation import closed_loop
-    from puma_bench.indicators.metrics import best_compromise, hypervolume, nondominated_ranks
+    from puma_bench.indicators.hypervolume import hypervolume
+    from puma_bench.indicators.metrics import best_compromise
+    from puma_bench.indicators.pareto import nondominated_ranks
     from puma_bench.model.scenario import load_scenario
     from puma_bench.optimise.backends.base import Generation, RunResult
     from puma_bench.problem.problem import batch_problem

@@ -44,8 +44,13 @@ OPTIONAL_HEAVY = {"optuna", "deap", "rerun", "rerun_cli", "matplotlib"}
 DEFERRED = {
     "puma_bench.dynamics.kernel": "numba and the kernel's compile: not imported by `import puma_bench`, "
                                   "load_scenario or the CLI's validation (tests/app/test_side_effects.py)",
-    "puma_bench.indicators.metrics": "numba and pymoo (about 1 s): the CLI, the study's sweeper and the "
-                                     "validity module import without them",
+    "puma_bench.indicators.metrics": "numba (the archive's dominance kernel): the validity module imports "
+                                     "without it",
+    "puma_bench.indicators.dominance": "numba: the hypervolume module imports without it (its exact parts serve "
+                                       "the validity module and the study's baselines); its Monte Carlo "
+                                       "estimators import the kernel on first use",
+    "puma_bench.indicators.hypervolume": "moocore: the study's sweeper imports without it (its baselines only)",
+    "puma_bench.indicators.pareto": "moocore: `import puma_bench` (tuning) stays light",
     "puma_bench.run.run": "pandas, pyarrow, numba, pymoo: `import puma_bench` (tuning) and the CLI stay light",
     "puma_bench.run.results": "pandas and pyarrow: `import puma_bench` (tuning), the CLI, the rerun tracker "
                               "and the callbacks stay light",
@@ -73,9 +78,6 @@ CONFINED = {"rerun": {"tracking"}, "rerun_cli": {"tracking"}, "pymoo": {"optimis
             "optuna": {"optimise"}, "hydra": {"app"}, "omegaconf": {"app"}}
 # (module, library): why it is imported outside its layer
 CONFINED_EXCEPTIONS = {
-    ("puma_bench.indicators.metrics", "pymoo"): "exact hypervolume by pymoo's HV (one hypervolume module: "
-                                                "issue 27 item 2)",
-    ("puma_bench.report.indicators", "pymoo"): "IGD+ by pymoo's IGDPlus (one hypervolume module: issue 27 item 2)",
     ("puma_bench.checks.validity", "pymoo"): "the validity check's own NSGA-II and pymoo Problem (one pymoo "
                                              "adapter used through the back-end interface: issue 27 item 2)",
     ("puma_bench.run.tuning", "optuna"): "TuningProblem.optuna(): the Optuna objective's distributions",

@@ -109,7 +109,7 @@ def fixed_baselines(robot: str, scenario: str, n_uniform: int | None = None) -> 
     * the paper's Table 1 gains, when the robot has them (PUMA 560) and they lie in the search space.
     The uniform family is uniform in the optimisers' variables (the stable space's unit squares, or the box)."""
     from puma_bench.checks.validity import load_settings
-    from puma_bench.indicators.metrics import hypervolume
+    from puma_bench.indicators.hypervolume import hypervolume
 
     sc = load_scenario(scenario, robot=robot)
     ref = hv_reference(sc)       # the same "auto" point as the runs (computed once per process)

@@ -45,6 +45,7 @@ import yaml
 from puma_bench.core.paths import conf_dir, group_options
 from puma_bench.core.schema import variable_names
 from puma_bench.core.settings import VALIDITY, check, unknown_key_error
+from puma_bench.indicators.hypervolume import unit_hypervolume as hypervolume
 from puma_bench.model.robots import robot_data
 from puma_bench.model.scenario import Scenario, load_scenario
 from puma_bench.model.stability import spectral_radius
@@ -125,22 +126,6 @@ def relative_change(F, G) -> np.ndarray:
     num, den = np.abs(G - F).sum(0), F.sum(0)
     out = np.where(num == 0, 0.0, 1.0)
     return np.divide(num, den, out=out, where=den > 0)
-
-
-def hypervolume(Z, exact_max: int, approx_samples: int) -> tuple[float, str]:
-    """HV of normalised objectives ``Z`` (reference point 1 in every objective) and how it was
-    computed: exact (moocore.hypervolume) up to ``exact_max`` non-dominated points, else
-    moocore.hv_approx (Rphi-FWE+, deterministic). Rows not strictly inside [0, 1) add nothing."""
-    Z = np.asarray(Z, dtype=float)
-    Z = Z[np.isfinite(Z).all(1) & (Z < 1.0).all(1)] if Z.size else Z.reshape(0, 1)
-    if len(Z) == 0:
-        return 0.0, "exact"
-    Z = Z[moocore.is_nondominated(Z)]
-    ref = np.ones(Z.shape[1])
-    if len(Z) <= exact_max:
-        return float(moocore.hypervolume(Z, ref=ref)), "exact"
-    return (float(moocore.hv_approx(Z, ref=ref, nsamples=approx_samples, method="Rphi-FWE+")),
-            f"hv_approx Rphi-FWE+ {approx_samples}")
 
 
 def nominal_radius(sc: Scenario, kp, kd):

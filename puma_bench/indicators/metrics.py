@@ -1,36 +1,18 @@
-"""Indicators of a run on objective vectors: hypervolume, best compromise, the all-time archive.
+"""Indicators of a run on objective vectors: the best compromise and the all-time archive.
 
-Hypervolume is moocore's exact algorithm (through pymoo's HV indicator). Objectives are first
-divided by the reference point, so HV is the dominated fraction of the box [0, ref] (in [0, 1]).
-Dominance and non-dominated ranks: :mod:`puma_bench.indicators.pareto` (moocore).
+Hypervolume: :mod:`puma_bench.indicators.hypervolume` (the archive's Monte Carlo estimate is its
+:class:`~puma_bench.indicators.hypervolume.MonteCarloHV`). Dominance and non-dominated ranks within one
+set: :mod:`puma_bench.indicators.pareto` (moocore); between two sets: the dominance kernel,
+:mod:`puma_bench.indicators.dominance`.
 """
 
 from __future__ import annotations
 
-import numba
 import numpy as np
-from pymoo.indicators.hv import HV
 
-from .pareto import nondominated_mask, nondominated_ranks  # noqa: F401  (the run's indicators use both)
-
-
-def hypervolume(F: np.ndarray, reference: np.ndarray, ideal: np.ndarray | None = None) -> float:
-    """HV of ``F`` normalised as (F - ideal) / (reference - ideal), reference point 1 in every objective.
-
-    Rows that do not strictly dominate the reference point, or are not finite, contribute nothing.
-    ``ideal`` defaults to 0 (IAE >= 0), so HV is the dominated fraction of [0, reference].
-    """
-    F = np.asarray(F, dtype=float)
-    reference = np.asarray(reference, dtype=float)
-    ideal = np.zeros_like(reference) if ideal is None else np.asarray(ideal, dtype=float)
-    if len(F) == 0:
-        return 0.0
-    Z = (F - ideal) / (reference - ideal)
-    Z = Z[np.isfinite(Z).all(1) & (Z < 1.0).all(1)]
-    if len(Z) == 0:
-        return 0.0
-    Z = Z[nondominated_mask(Z)]
-    return float(HV(ref_point=np.ones(Z.shape[1]))(Z))
+from .dominance import first_dominators
+from .hypervolume import MonteCarloHV
+from .pareto import nondominated_mask
 
 
 def best_compromise(F: np.ndarray, tol: float = 1e-12) -> int:
@@ -48,33 +30,6 @@ def best_compromise(F: np.ndarray, tol: float = 1e-12) -> int:
     return int(nd[np.argmin(np.linalg.norm(Z, axis=1))])
 
 
-# Kept rather than moocore: moocore has no "is b weakly dominated by some row of A" for two sets
-# (is_nondominated / filter_dominated work within one set, so they would re-sort the union, archive
-# and Monte Carlo points, every generation); this loop exits at the first dominating row.
-@numba.njit(cache=True)
-def _weakly_dominated(A, B, out):
-    for i in range(B.shape[0]):
-        for a in range(A.shape[0]):
-            for k in range(B.shape[1]):
-                if A[a, k] > B[i, k]:
-                    break
-            else:
-                out[i] = True
-                break
-    return out
-
-
-def weakly_dominated(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """(len(B),) bool: some row a of A has a <= b in every objective (dominates b or equals it).
-
-    Compiled with early exits: the archive's hot path (thousands of rows against each offspring
-    population, and its Monte Carlo points) would otherwise cost more than the evaluation."""
-    out = np.zeros(len(B), dtype=bool)
-    if len(A) and len(B):
-        _weakly_dominated(np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B, dtype=float), out)
-    return out
-
-
 class Archive:
     """All non-dominated solutions ever evaluated (diverged ones excluded), with the evaluation count
     at which each was found, and a Monte Carlo estimate of its hypervolume.
@@ -84,11 +39,10 @@ class Archive:
     exactly (rows found at or before b and not evicted by then).
 
     The region dominated by the archive is the region dominated by every solution ever evaluated,
-    so its HV only grows: ``mc_samples`` points drawn once, uniformly in the normalised box [0, 1]^n
-    (from the generator passed in), are marked as dominated when a new archive member dominates
-    them. ``hv`` is the dominated fraction, ``hv_se`` its binomial standard error. Exact HV of an
-    archive of thousands of points in six objectives costs seconds to minutes per call (measured:
-    1,000 points 2.4 s, 3,000 points 41 s); this costs milliseconds per generation.
+    so its HV only grows: a :class:`~puma_bench.indicators.hypervolume.MonteCarloHV` of ``mc_samples``
+    points in the box normalised by the reference point (drawn from the generator passed in) marks the
+    points each new archive member dominates. ``hv`` is the dominated fraction, ``hv_se`` its binomial
+    standard error.
     """
 
     def __init__(self, n_var: int, n_obj: int, reference: np.ndarray, rng: np.random.Generator,
@@ -101,17 +55,15 @@ class Archive:
         self.evicted_found_at = np.empty(0, dtype=np.int64)
         self.evicted_at = np.empty(0, dtype=np.int64)
         self.reference = np.asarray(reference, dtype=float)
-        self._samples = rng.random((int(mc_samples), n_obj))
-        self._open = np.ones(len(self._samples), dtype=bool)   # not yet dominated
+        self._mc = MonteCarloHV(n_obj, rng, mc_samples)
 
     @property
     def hv(self) -> float:
-        return float(1.0 - self._open.mean())
+        return self._mc.hv
 
     @property
     def hv_se(self) -> float:
-        p = self.hv
-        return float(np.sqrt(p * (1 - p) / len(self._samples)))
+        return self._mc.hv_se
 
     def add(self, X: np.ndarray, F: np.ndarray, diverged: np.ndarray, n_evals_before: int) -> None:
         """Merge a batch evaluated after ``n_evals_before`` evaluations (row i is evaluation n_evals_before + i + 1)."""
@@ -124,15 +76,17 @@ class Archive:
         idx = idx[np.sort(first)]
         idx = idx[nondominated_mask(F[idx])]
         Fn = F[idx]
-        keep = ~weakly_dominated(self.F, Fn)          # neither dominated by nor equal to an archived row
+        keep = first_dominators(self.F, Fn) < 0       # neither dominated by nor equal to an archived row
         idx, Fn = idx[keep], Fn[keep]
         if len(idx) == 0:
             return
-        survivors = ~weakly_dominated(Fn, self.F)     # no archived row equals a kept one: this is dominance
-        gone = ~survivors
+        # the first kept newcomer dominating each archived row (no archived row equals a kept one: this
+        # is dominance), -1 if none; the evaluation that evicts a row is that newcomer's
+        by = first_dominators(Fn, self.F)
+        gone = by >= 0
+        survivors = ~gone
         if gone.any():
-            # the evaluation that evicts a row is the first kept newcomer dominating it
-            first = np.argmax((Fn[None, :, :] <= self.F[gone][:, None, :]).all(2), axis=1)
+            first = by[gone]
             self.evicted_X = np.vstack([self.evicted_X, self.X[gone]])
             self.evicted_F = np.vstack([self.evicted_F, self.F[gone]])
             self.evicted_found_at = np.concatenate([self.evicted_found_at, self.found_at[gone]])
@@ -140,10 +94,7 @@ class Archive:
         self.X = np.vstack([self.X[survivors], X[idx]])
         self.F = np.vstack([self.F[survivors], Fn])
         self.found_at = np.concatenate([self.found_at[survivors], n_evals_before + 1 + idx])
-        Z = Fn / self.reference
-        open_idx = np.flatnonzero(self._open)
-        hit = weakly_dominated(Z[(Z < 1).all(1)], self._samples[open_idx])
-        self._open[open_idx[hit]] = False
+        self._mc.add(Fn / self.reference)
 
     def __len__(self) -> int:
         return len(self.F)

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from puma_bench.core.cores import in_threads
+from puma_bench.indicators import hypervolume as hvm
 from puma_bench.indicators.metrics import best_compromise
 
 from . import indicators as ind
@@ -53,7 +54,7 @@ class RunIndicators:
     group: tuple
     Z_archive: np.ndarray             # normalised kept objectives
     Z_population: np.ndarray
-    curve: ind.HVCurve
+    curve: hvm.HVCurve
     hv_population: float
     hv_population_se: float
     igd_plus_archive: float
@@ -213,8 +214,8 @@ def build_section(key, runs: list[Run], opts: Options) -> Section:
     Zs = [(norm.transform(r.archive_F), norm.transform(r.population_F)) for r in usable]
     nd_sizes = [(len(ind.nondominated_unique(ZA)), len(ind.nondominated_unique(ZP))) for ZA, ZP in Zs]
     sizes = [n for pair in nd_sizes for n in pair]
-    method = ind.choose_method(sizes, opts.hv_method, opts.exact_max)
-    engine = ind.HVEngine(norm.k, method, opts.mc_samples, opts.mc_seed)
+    method = hvm.choose_method(sizes, opts.hv_method, opts.exact_max)
+    engine = hvm.HVEngine(norm.k, method, opts.mc_samples, opts.mc_seed)
     sec.hv_method, sec.mc_samples = method, (opts.mc_samples if method == "mc" else 0)
     R = ind.igd_reference(norm.front_normalised, opts.igd_max_ref, opts.mc_seed)
     sec.igd_ref_size = len(R)

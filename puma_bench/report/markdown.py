@@ -13,6 +13,7 @@ from omegaconf import OmegaConf
 
 from puma_bench.core import schema
 from puma_bench.core.provenance import git_commit, package_versions
+from puma_bench.indicators.hypervolume import REFERENCE
 from puma_bench.indicators.metrics import best_compromise
 from puma_bench.model.robots import robot_data
 from puma_bench.problem.problem import reference_gains, simulate
@@ -22,7 +23,6 @@ from . import figures as fg
 from . import grid as gr
 from . import statistics as st
 from . import suite
-from .indicators import REFERENCE
 from .loading import load_runs
 from .suite import problem_count
 
@@ -172,7 +172,7 @@ def _section_md(sec, files_dir: Path, rel: str, opts, timings: dict) -> list[str
         L.append(f"Degenerate objectives: {', '.join(norm.degenerate)} — constant on the pooled front "
                  f"(range below tolerance); HV and IGD+ use the other {norm.k} objectives.\n")
     if sec.hv_method == "exact":
-        L.append(f"**HV method: exact** (pymoo HV, moocore): every non-dominated set of this section has at most "
+        L.append(f"**HV method: exact** (moocore): every non-dominated set of this section has at most "
                  f"{opts.exact_max} points (rule: exact when all sets ≤ {opts.exact_max} points, else Monte Carlo).\n")
     else:
         ses = [r.hv_archive_se for r in sec.results]
@@ -182,7 +182,7 @@ def _section_md(sec, files_dir: Path, rel: str, opts, timings: dict) -> list[str
                  f"HV = {norm.box_volume:.6g} × fraction dominated. Standard error of a final archive HV: median "
                  f"{f(np.median(ses), 3)}, max {f(max(ses), 3)}.\n")
     L.append(
-        "IGD+ (pymoo IGDPlus) against the pooled reference front in normalised coordinates"
+        "IGD+ (moocore) against the pooled reference front in normalised coordinates"
         + (
             f" (a seeded uniform subset of {sec.igd_ref_size} of its {len(norm.front)} points)"
             if sec.igd_ref_size < len(norm.front)

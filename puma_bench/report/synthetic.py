@@ -16,7 +16,7 @@ import pandas as pd
 import yaml
 
 from puma_bench.core import schema
-from puma_bench.indicators.metrics import hypervolume
+from puma_bench.indicators.hypervolume import hypervolume
 from puma_bench.indicators.pareto import nondominated_mask
 from puma_bench.run import results
 

@@ -16,7 +16,9 @@ import pandas as pd
 
 from puma_bench.core import schema
 from puma_bench.core.provenance import git_commit, package_versions
-from puma_bench.indicators.metrics import Archive, best_compromise, hypervolume, nondominated_ranks
+from puma_bench.indicators.hypervolume import hypervolume
+from puma_bench.indicators.metrics import Archive, best_compromise
+from puma_bench.indicators.pareto import nondominated_ranks
 from puma_bench.model.scenario import Scenario, load_scenario
 from puma_bench.optimise.backends import get_backend
 from puma_bench.problem.interfaces import Generation, GenerationStats, RunMeta, RunResult, RunSpec, Tracker

@@ -201,7 +201,7 @@ class RunRecorder:
 
     def finish(self, command: str = "") -> dict[str, Any]:
         """Write the run's files (summary.json last) and return the summary."""
-        from puma_bench.indicators.metrics import nondominated_mask
+        from puma_bench.indicators.pareto import nondominated_mask
 
         from .run import write_run
 

@@ -7,8 +7,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from puma_bench.indicators.metrics import Archive, best_compromise, hypervolume, nondominated_mask, weakly_dominated
-from puma_bench.indicators.pareto import nondominated_ranks
+from puma_bench.indicators.dominance import weakly_dominated
+from puma_bench.indicators.hypervolume import hypervolume
+from puma_bench.indicators.metrics import Archive, best_compromise
+from puma_bench.indicators.pareto import nondominated_mask, nondominated_ranks
 
 
 def test_hypervolume_of_hand_computable_sets():

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from puma_bench.core.paths import load_group
-from puma_bench.indicators.metrics import hypervolume, nondominated_mask
+from puma_bench.indicators.hypervolume import hypervolume
+from puma_bench.indicators.pareto import nondominated_mask
 from puma_bench.model.scenario import load_scenario
 from puma_bench.optimise.backends import get_backend
 from puma_bench.problem.interfaces import RunSpec

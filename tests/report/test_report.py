@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
+from puma_bench.indicators import hypervolume as hvm
 from puma_bench.report import analysis as an
 from puma_bench.report import build_report
 from puma_bench.report import indicators as ind
@@ -71,21 +72,21 @@ def test_hv_and_igd_plus_hand_computed_2d(tmp_path):
 
 
 def test_exact_hv_3d_by_inclusion_exclusion():
-    assert ind.exact_hv(np.array([[0.1, 0.2, 0.3]])) == pytest.approx(1.0 * 0.9 * 0.8)
+    assert hvm.exact_hv(np.array([[0.1, 0.2, 0.3]])) == pytest.approx(1.0 * 0.9 * 0.8)
     two = np.array([[0.1, 0.2, 0.3], [0.5, 0.0, 0.1]])
     box = lambda p: np.prod(1.1 - p)  # noqa: E731
     expected = box(two[0]) + box(two[1]) - box(np.maximum(two[0], two[1]))
-    assert ind.exact_hv(two) == pytest.approx(expected)
+    assert hvm.exact_hv(two) == pytest.approx(expected)
     # a point outside the reference box contributes nothing
-    assert ind.exact_hv(np.vstack([two, [[1.2, 0.0, 0.0]]])) == pytest.approx(expected)
+    assert hvm.exact_hv(np.vstack([two, [[1.2, 0.0, 0.0]]])) == pytest.approx(expected)
 
 
 def test_monte_carlo_hv_agrees_with_exact_within_its_standard_error():
     rng = np.random.default_rng(3)
     Z = np.abs(rng.normal(size=(60, 4)))
     Z /= np.linalg.norm(Z, axis=1, keepdims=True)
-    exact = ind.exact_hv(Z)
-    eng = ind.HVEngine(4, "mc", n_samples=2 ** 16, seed=1)
+    exact = hvm.exact_hv(Z)
+    eng = hvm.HVEngine(4, "mc", n_samples=2 ** 16, seed=1)
     hv, se = eng.value(Z)
     assert 0 < se < 0.01
     assert abs(hv - exact) < 4 * se
@@ -95,14 +96,14 @@ def test_monte_carlo_hv_agrees_with_exact_within_its_standard_error():
 def test_anytime_curve_exact_and_mc_and_evals_to_target():
     Z = np.array([[0.0, 1.0], [1 / 3, 1 / 3], [1.0, 0.0]])
     found = np.array([10, 20, 30])
-    ex = ind.HVEngine(2, "exact").curve(Z, found)
+    ex = hvm.HVEngine(2, "exact").curve(Z, found)
     assert ex.at(9) == 0.0
     assert ex.at(15) == pytest.approx(1.1 * 0.1)                       # only (0, 1)
-    assert ex.at(25) == pytest.approx(ind.exact_hv(Z[:2]))
+    assert ex.at(25) == pytest.approx(hvm.exact_hv(Z[:2]))
     assert ex.at(30) == pytest.approx(HV_A) and ex.final == pytest.approx(HV_A)
     assert ex.evals_to(0.05) == 10 and ex.evals_to(0.5) == 20 and ex.evals_to(HV_A) == 30
     assert ex.evals_to(HV_A + 0.01) is None
-    mc = ind.HVEngine(2, "mc", n_samples=2 ** 16, seed=0).curve(Z, found)
+    mc = hvm.HVEngine(2, "mc", n_samples=2 ** 16, seed=0).curve(Z, found)
     for b in (15, 25, 30):
         assert abs(mc.at(b) - ex.at(b)) < 4 * mc.se_at(b) + 1e-12
     assert mc.evals_to(0.05) == 10 and mc.evals_to(0.5) == 20 and mc.evals_to(HV_A + 0.05) is None
