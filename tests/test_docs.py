@@ -84,9 +84,9 @@ CHECK_ONLY: list[tuple[str, str, dict]] = [
     (r"^(apt-get install -y slurm|mkdir -p /run/munge|H=|printf |slurmctld)",
      "sets up a one-machine Slurm as root (apt, munge, slurmctld); tests/app/slurm_cluster.py does the same "
      "in a temporary folder", {}),
-    (r"^pip install \./pb-randomsearch|backend=randomsearch",
+    (r"^pip install \./pb-randomsearch|backend=randomsearch|^python -m pytest pb-randomsearch/",
      "the plugin example of docs/backend.md: tests/optimise/test_backend_plugin.py builds the package from the "
-     "page, installs it and runs these commands", {"overrides": False, "paths": False}),
+     "page, installs it and runs these commands and its contract test", {"overrides": False, "paths": False}),
     (r"chromium|/tmp/shotvenv|docs/screenshot\.py",
      "the screenshots: Chromium and selenium from apt and pip, a browser run of minutes (docs/screenshot.md)", {}),
     (r"^\.venv/bin/rerun ", "opens rerun's viewer (a GUI) on a recording", {}),

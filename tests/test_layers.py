@@ -3,7 +3,7 @@
 
 * no module at the package root but ``__init__`` and ``__main__``: one folder per layer, lowest first
   (:data:`LAYERS`), plus the root command packages (``python -m puma_bench.runs`` ...), entry points
-  of the top layer that only delegate;
+  of the app layer that only delegate; the contract kits (``testing``) above the app;
 * imports only downward or within a layer, counting imports inside functions; no import cycle,
   ``hydra_plugins/`` included (it imports the app; the package never imports it);
 * imports inside functions only of the optional heavy libraries, or of a listed deferred module;
@@ -28,10 +28,12 @@ PKG = "puma_bench"
 PLUGINS = "hydra_plugins"
 
 # Lowest first; a module may import modules of its own layer or of a lower one. Same list as docs/architecture.md
-# and the README's *Layout* tree.
+# and the README's *Layout* tree. ``testing`` (the plugins' contract kits, for test suites: ours and a plugin
+# author's) is above the app, so that nothing in the package imports it (nor pytest with it).
 LAYERS = ["core", "indicators", "model", "dynamics", "problem", "optimise", "run", "tracking", "report", "checks",
-          "app"]
-# Root command packages (``python -m puma_bench.<name>``): entry points of the top layer, holding only an
+          "app", "testing"]
+TOP = "app"   # the layer of the root's __init__/__main__ and of the command packages
+# Root command packages (``python -m puma_bench.<name>``): entry points of the app layer, holding only an
 # ``__init__`` (a docstring) and a ``__main__`` that calls ``main`` of the module named here.
 COMMANDS = {"runs": "puma_bench.app.runs", "validity": "puma_bench.checks.validity",
             "bench": "puma_bench.checks.bench", "study": "puma_bench.app.study"}
@@ -68,9 +70,11 @@ DEFERRED = {
     "fcntl": "POSIX only: app.folders imports where fcntl is missing, its lock needs it",
 }
 
-# Third-party libraries and the layers that own them (hydra_plugins may import Hydra too).
+# Third-party libraries and the layers that own them (hydra_plugins may import Hydra too); pytest only in
+# the contract kits (a test dependency: the package runs without it).
 CONFINED = {"rerun": {"tracking"}, "rerun_cli": {"tracking"}, "pymoo": {"optimise"}, "deap": {"optimise"},
-            "optuna": {"optimise"}, "hydra": {"app"}, "omegaconf": {"app"}}
+            "optuna": {"optimise"}, "hydra": {"app"}, "omegaconf": {"app"}, "pytest": {"testing"},
+            "_pytest": {"testing"}}
 # (module, library): why it is imported outside its layer
 CONFINED_EXCEPTIONS = {
     ("puma_bench.indicators.metrics", "pymoo"): "exact hypervolume by pymoo's HV (one hypervolume module: "
@@ -157,7 +161,7 @@ def resolve(target: str, known: set[str]) -> str | None:
 def graph(root: Path = ROOT) -> dict[str, set[str]]:
     """Module -> the package (and hydra_plugins) modules it imports, anywhere in the file. An edge into a
     package's own ``__init__`` from below it is not a layer edge (it is imported with any of its
-    sub-modules), except the root's: ``from puma_bench import x`` is an import of the top layer."""
+    sub-modules), except the root's: ``from puma_bench import x`` is an import of the app layer."""
     srcs = sources(root)
     known = set(srcs)
     out: dict[str, set[str]] = {}
@@ -173,13 +177,13 @@ def graph(root: Path = ROOT) -> dict[str, set[str]]:
 
 
 def layer_of(name: str) -> int:
-    """Index in LAYERS; the root's __init__/__main__ and the command packages are the top layer's,
-    hydra_plugins is above it."""
+    """Index in LAYERS; the root's __init__/__main__ and the command packages are the app's (TOP),
+    hydra_plugins is above every layer."""
     parts = name.split(".")
     if parts[0] == PLUGINS:
         return len(LAYERS)
     if name in (PKG, f"{PKG}.__main__") or (len(parts) > 1 and parts[1] in COMMANDS):
-        return len(LAYERS) - 1
+        return LAYERS.index(TOP)
     if len(parts) > 1 and parts[1] in LAYERS:
         return LAYERS.index(parts[1])
     raise AssertionError(f"module {name} is in no layer: put it in one of the folders {LAYERS}")
@@ -410,11 +414,13 @@ def _tree(tmp_path: Path, files: dict[str, str]) -> Path:
 
 
 @pytest.mark.parametrize("case", ["root_module", "folder", "command", "upward", "cycle", "inside", "confined",
-                                  "size"])
+                                  "pytest", "kit", "size"])
 def test_the_checks_can_fail(tmp_path, case):
     """Each check on a tree that breaks it (the real tree passes, above)."""
     core = "puma_bench/core/cores.py"
     text = (ROOT / core).read_text()
+    app = "puma_bench/app/console.py"
+    app_text = (ROOT / app).read_text()
     broken = {
         "root_module": ({"puma_bench/stray.py": "x = 1\n"}, root_modules),
         "folder": ({"puma_bench/misc/thing.py": "x = 1\n"}, unknown_folders),
@@ -426,6 +432,8 @@ def test_the_checks_can_fail(tmp_path, case):
         "inside": ({core: text + "\n\ndef late():\n    from puma_bench.core import paths\n    return paths\n"},
                    lambda root: imports_inside_functions(root)[0]),
         "confined": ({core: text + "\nimport hydra\n"}, lambda root: confinement_violations(root)[0]),
+        "pytest": ({app: app_text + "\nimport pytest\n"}, lambda root: confinement_violations(root)[0]),
+        "kit": ({app: app_text + "\nfrom puma_bench.testing import BackendContract\n"}, upward_imports),
         "size": ({core: text + "\n\ndef long():\n" + "    x = 1\n" * 90}, lambda root: size_violations(root)[0]),
     }
     files, check = broken[case]

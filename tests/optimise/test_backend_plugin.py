@@ -26,13 +26,20 @@ def example_files() -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def site(tmp_path_factory):
-    """The example, built and pip-installed (wheel, dist-info, entry points) into a target folder."""
-    pytest.importorskip("setuptools")
+def source(tmp_path_factory):
+    """The example's source tree, written from the page."""
     src = tmp_path_factory.mktemp("example_src")
     for rel, body in example_files().items():
         (src / rel).parent.mkdir(parents=True, exist_ok=True)
         (src / rel).write_text(body)
+    return src
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory, source):
+    """The example, built and pip-installed (wheel, dist-info, entry points) into a target folder."""
+    pytest.importorskip("setuptools")
+    src = source
     target = tmp_path_factory.mktemp("example_site")
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
                     "--target", str(target), str(src)], check=True, capture_output=True, timeout=300)
@@ -49,7 +56,7 @@ def app(site: Path, tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
 def test_the_page_has_the_whole_example():
     assert set(example_files()) == {"pyproject.toml", "pb_randomsearch/__init__.py",
                                     "pb_randomsearch/conf/__init__.py",
-                                    "pb_randomsearch/conf/backend/randomsearch.yaml"}
+                                    "pb_randomsearch/conf/backend/randomsearch.yaml", "tests/test_contract.py"}
 
 
 def test_installed_with_real_metadata(site):
@@ -77,6 +84,15 @@ def test_example_runs_through_the_app_and_is_reproducible(site, tmp_path):
         drop = [c for c in ("wall_time", "eval_time") if c in a]
         pd.testing.assert_frame_equal(a.drop(columns=drop), b.drop(columns=drop))
     assert list(pd.read_parquet(runs[0] / "history.parquet")["generation"]) == [0, 1, 2, 3]
+
+
+def test_example_passes_the_backend_contract(site, source):
+    """The page's contract test, run by pytest in the example's tree as its author would."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests"],
+                          capture_output=True, text=True, cwd=source, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+    assert re.search(r"\d+ passed", proc.stdout) and "skipped" not in proc.stdout, proc.stdout[-500:]
 
 
 def test_refusal_and_unknown_names_are_one_line(site, tmp_path):

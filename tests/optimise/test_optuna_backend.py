@@ -1,5 +1,6 @@
-"""The Optuna back end: ask-tell with one batch per generation, every supported combination,
-same seed -> same bits, refusals up front, and BLX-alpha vs GEATbx intermediate recombination."""
+"""The Optuna back end beyond the contract (tests/optimise/test_backend_contract.py: same seed ->
+same bits, refusals up front): ask-tell with one batch per generation for every supported
+combination, the app's files, and BLX-alpha vs GEATbx intermediate recombination."""
 
 import json
 import os
@@ -64,38 +65,6 @@ def test_one_batched_evaluation_per_generation_and_the_reports(algorithm, operat
         np.testing.assert_array_equal(np.vstack([h.new_F for h in rec.gens])[i], g.F)
     np.testing.assert_array_equal(res.F, rec.gens[-1].F)
     assert res.nondominated.any()
-
-
-@pytest.mark.parametrize("algorithm, operators", [("nsga2", "realvalued"), ("nsga3", "sbx_pm"), ("tpe", "sbx_pm")])
-def test_same_seed_same_bits_other_seed_other_bits(algorithm, operators):
-    def run(seed):
-        rec = Recorder()
-        get_backend("optuna").run(PROBLEM, spec(algorithm, operators, seed=seed, n_gen=2), rec)
-        return np.vstack([g.new_X for g in rec.gens]), rec.gens[-1].F
-
-    a, b, c = run(3), run(3), run(4)
-    np.testing.assert_array_equal(a[0], b[0])
-    np.testing.assert_array_equal(a[1], b[1])
-    assert not np.array_equal(a[0], c[0])
-
-
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(algorithm="moead"), r"algorithm='moead' is not available in backend=optuna; allowed: nsga2, nsga3, tpe"),
-    (dict(operators="realvalued_line"), r"no equivalent of operators.crossover.type='line'"),
-    (dict(operators="realvalued", repair="reflect"), r"operators.repair must be clip, got 'reflect'"),
-])
-def test_refusals_before_any_evaluation(kwargs, match):
-    calls = []
-    with pytest.raises(ValueError, match=match):
-        get_backend("optuna").run(counting(calls), spec(**kwargs))
-    assert calls == []
-
-
-def test_nsga3_takes_a_das_dennis_lattice_only():
-    s = spec("nsga3")
-    s.algorithm["ref_dirs"] = {"method": "energy"}
-    with pytest.raises(ValueError, match="algorithm.ref_dirs.method must be das-dennis, got 'energy'"):
-        get_backend("optuna").check(PROBLEM, s)
 
 
 def test_app_run_writes_the_usual_files_and_is_reproducible(tmp_path):

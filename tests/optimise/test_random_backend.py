@@ -1,7 +1,7 @@
-"""Random search (backend=random algorithm=random): uniform in the box, the MOEA's evaluation count, same bits."""
+"""Random search (backend=random algorithm=random): uniform in the box, the MOEA's evaluation count (same
+bits and refusals: the contract, tests/optimise/test_backend_contract.py)."""
 
 import numpy as np
-import pytest
 
 from puma_bench.core.paths import load_group
 from puma_bench.optimise.backends import get_backend
@@ -38,18 +38,3 @@ def test_random_search_draws_uniformly_at_the_moea_budget():
     np.testing.assert_array_equal(res.X, rec.gens[-1].X)
     F, _ = PROBLEM.evaluate(res.X)
     np.testing.assert_allclose(res.F, F, rtol=0, atol=0)
-
-
-def test_random_search_same_seed_same_bits():
-    a = get_backend("random").run(PROBLEM, spec(seed=3))
-    b = get_backend("random").run(PROBLEM, spec(seed=3))
-    c = get_backend("random").run(PROBLEM, spec(seed=4))
-    np.testing.assert_array_equal(a.F, b.F)
-    assert not np.array_equal(a.X, c.X)
-
-
-def test_random_backend_refuses_other_algorithms_and_pymoo_refuses_random():
-    with pytest.raises(ValueError, match="algorithm='nsga2' is not available in backend=random; allowed: random"):
-        get_backend("random").check(PROBLEM, spec(algorithm="nsga2"))
-    with pytest.raises(ValueError, match="backend=pymoo"):
-        get_backend("pymoo").check(PROBLEM, spec())
