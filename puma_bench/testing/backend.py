@@ -110,7 +110,7 @@ class BackendContract:
     n_gen: int = 2
     seed: int = 3
     scenario: str = "realistic"
-    evaluator: str = "pinocchio"   # the reference path: no kernel compile in a short test
+    evaluator: str = "numba"   # the app's evaluator (the compiled kernel: cached on disk after its first run)
 
     # -- what an author may override --------------------------------------------------------------
     def make_backend(self):
