@@ -201,7 +201,8 @@ def test_study_smoke_multirun_and_resume(tmp_path):
     assert len(g) == (4 * 2 + 1) * 2            # (2 families x 4 cells + NSGA-III's 1) x 2 indicators
     assert g["vs_random_a12"].notna().sum() == 9
     csv = pd.read_csv(sweep / "report.csv")
-    assert {"random", "best uniform gains", "paper Table 1"} <= set(csv["algorithm"])
+    # the paper's Table 1 lies outside realistic's stable gain space (tests/problem): no baseline row for it
+    assert {"random", "best uniform gains"} <= set(csv["algorithm"]) and "paper Table 1" not in set(csv["algorithm"])
     # resume: the same command recomputes nothing
     res2 = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=1200)
     assert res2.returncode == 0
