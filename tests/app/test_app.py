@@ -286,7 +286,7 @@ def test_resume_recomputes_a_job_whose_config_changed(tmp_path):
 def test_auto_reference_point_follows_every_setting_of_a_sweep(tmp_path):
     sweep = tmp_path / "s"
     run_app(
-        [*SMOKE, "n_gen=1", "robot.trajectories.all_joints.duration=1.0,2.0", "-m", f"hydra.sweep.dir={sweep}"],
+        [*SMOKE, "n_gen=1", "robot.trajectories.all_joints.duration=1.0,1.5", "-m", f"hydra.sweep.dir={sweep}"],
         tmp_path,
     )
     refs = {read_summary(p)["command"]: read_summary(p)["hv_reference"] for p in runs_below(sweep)}
