@@ -29,7 +29,6 @@ import numpy as np
 import pytest
 
 from puma_bench.core.paths import load_group
-from puma_bench.indicators.pareto import nondominated_mask
 from puma_bench.optimise.backends import get_backend
 from puma_bench.problem.interfaces import BatchProblem, Generation, RunResult, RunSpec
 from puma_bench.problem.problem import batch_problem
@@ -197,8 +196,11 @@ class BackendContract:
     def test_nondominated_mask(self, runs, combination):
         res = runs(combination).result
         mask = np.asarray(res.nondominated)
-        assert mask.dtype == bool and mask.shape == (len(res.F),)
-        np.testing.assert_array_equal(mask, nondominated_mask(res.F))
+        assert mask.dtype == bool and mask.shape == (len(res.F),) and mask.any()
+        F = np.asarray(res.F)
+        # the definition, brute force: row i is dominated if some row is <= everywhere and < somewhere
+        dominated = ((F[None, :, :] <= F[:, None, :]).all(2) & (F[None, :, :] < F[:, None, :]).any(2)).any(1)
+        np.testing.assert_array_equal(mask, ~dominated, err_msg="result.nondominated is not the non-dominated rows")
 
     # -- the reports ------------------------------------------------------------------------------
     def test_one_report_for_the_initial_population_and_one_per_generation(self, runs, problem, combination):
