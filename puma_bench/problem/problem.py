@@ -257,7 +257,9 @@ def batch_problem(scenario="realistic", *, evaluator: str = "numba", num_threads
         return decode(U, sc)
 
     def batch_evaluate(U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        res = simulate(to_gains(U), sc, evaluator=evaluator, num_threads=num_threads)
+        # decoded gains lie in the space by construction: the membership test (an encode) is not repeated
+        # per generation; decode itself refuses variables outside their box
+        res = simulate(to_gains(U), sc, evaluator=evaluator, num_threads=num_threads, allow_out_of_bounds=True)
         return res.iae, res.diverged
 
     xl, xu = variable_box(sc)
