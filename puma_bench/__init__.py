@@ -8,6 +8,10 @@ callable, pymoo ``Problem``, Optuna objective) and a recorder that writes its ru
 
 __version__ = "0.1.0"
 
+from puma_bench.core import cpu_target  # noqa: E402
+
+cpu_target.pin()   # first, before numpy and numba start: one CPU target on every host (core/cpu_target.py)
+
 from puma_bench.model.robots import puma560  # noqa: E402
 from puma_bench.model.scenario import load_scenario  # noqa: E402
 from puma_bench.problem.problem import decode, encode, evaluate, reference_gains, simulate, variable_box  # noqa: E402

@@ -224,9 +224,25 @@ def register_sweeper() -> None:
         Plugins.instance().register(eps[name].load())
 
 
+def _verify(sweep: Path, k: int, seed: int) -> int:
+    from puma_bench.run.verify import verify
+
+    if k < 1:
+        print(f"puma_bench.study: error: --verify must be a positive number of runs, got {k}", file=sys.stderr)
+        return 2
+    try:
+        same, done = verify(sweep, k, seed=seed)
+    except ValueError as err:
+        print(f"puma_bench.study: error: {err}", file=sys.stderr)
+        return 2
+    return 0 if done and same == done else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m puma_bench.study [SWEEP] [--out FILE]``: rewrite the study report from a finished
-    study folder (its ``multirun.yaml`` gives the study block), without starting or checking a job."""
+    study folder (its ``multirun.yaml`` gives the study block), without starting or checking a job.
+    ``--verify K``: instead, re-run K of its runs drawn at random and say how many are bit-identical
+    (:mod:`puma_bench.run.verify`; exit 1 if one differs)."""
     ap = argparse.ArgumentParser(
         prog="python -m puma_bench.study",
         description="Rewrite the study report from a finished study folder; no run is started.",
@@ -235,12 +251,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=None, help="the report (default: the study's study.report)")
     ap.add_argument("--baseline", action="append", default=None, metavar="FACTOR=LEVEL",
                     help="the level every other is set against (default: the study's own, from its multirun.yaml)")
+    ap.add_argument("--verify", type=int, default=None, metavar="K",
+                    help="re-run K runs drawn at random and compare them bit for bit with the recorded ones "
+                         "(no report is written)")
+    ap.add_argument("--verify-seed", type=int, default=0, metavar="S", help="seeds the draw of --verify [0]")
     a = ap.parse_args(argv)
     sweep = Path(a.sweep)
     if not (sweep / "multirun.yaml").is_file():
         print(f"puma_bench.study: error: {sweep}/multirun.yaml not found: not a study folder "
               "(run `python -m puma_bench experiment=study` first)", file=sys.stderr)
         return 2
+    if a.verify is not None:
+        return _verify(sweep, a.verify, a.verify_seed)
     from puma_bench.report.loading import question_of
 
     notes: list[str] = []   # said once the report is written: an error stays the only line

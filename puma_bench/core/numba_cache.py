@@ -14,11 +14,11 @@ of the same CPU that race write the same bytes.
 
 Where. ``<base>`` is ``NUMBA_CACHE_DIR`` when set (numba's own variable, read by numba at import), else
 numba's default place: the ``__pycache__`` folder next to the module when it is writable, else numba's
-per-user cache folder (``~/.cache/numba`` on Linux). The CPU target is numba's own (``NUMBA_CPU_NAME`` /
-``NUMBA_CPU_FEATURES`` change it, e.g. the opt-in AVX-512 build of :mod:`puma_bench.dynamics.kernel`,
-which then gets a folder of its own). Only the functions decorated with :func:`njit` use it: numba's
-``config.CACHE_DIR`` is set while numba picks their cache locator (at decoration) and restored after, so
-other numba code in the process keeps numba's defaults.
+per-user cache folder (``~/.cache/numba`` on Linux). The CPU target is numba's, which
+:mod:`puma_bench.core.cpu_target` pins to x86-64-v3 through ``NUMBA_CPU_NAME`` / ``NUMBA_CPU_FEATURES``
+(the opt-in host target, e.g. AVX-512, gets a folder of its own). Only the functions decorated with
+:func:`njit` use it: numba's ``config.CACHE_DIR`` is set while numba picks their cache locator (at
+decoration) and restored after, so other numba code in the process keeps numba's defaults.
 """
 
 from __future__ import annotations

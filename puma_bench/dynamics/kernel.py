@@ -47,13 +47,12 @@ elsewhere (the repo's .gitignore lists ``.numba_cache/``). Later processes load 
 "compiling the simulation kernel (first run only)"), ``warmup()`` compiles (or loads) it and
 returns the seconds it took.
 
-AVX-512 (opt-in, never required). numba compiles for the host CPU, and LLVM's tuning for AVX-512
-Xeons prefers 256-bit vectors. For 512-bit vectors (measured ~10-20% faster here) set, *before*
-numba is imported, the generic CPU name with the host's features:
-``NUMBA_CPU_NAME=generic NUMBA_CPU_FEATURES=$(python -c "import llvmlite.binding as l;
-print(l.get_host_cpu_features().flatten())")`` (one line)
-(each CPU target has its own cache folder, so both variants coexist; the results agree to
-~1e-11 relative).
+CPU target. The kernel is compiled for x86-64-v3 (AVX2 + FMA, 256-bit vectors) on every x86-64 host,
+AVX-512 or not, so that its bits do not depend on the host (:mod:`puma_bench.core.cpu_target`, which
+also pins numpy's and OpenBLAS's dispatch). AVX-512 (512-bit vectors, measured ~10-20% faster on an
+AVX-512 Xeon) is an opt-in that gives other bits: ``PUMA_BENCH_CPU_TARGET=host`` compiles for the host
+(each CPU target has its own cache folder, so both variants coexist; the results agree to ~1e-11
+relative, and every summary records which one made it).
 
 numba is imported here, by the dominance kernel (:mod:`puma_bench.indicators.dominance`) and by
 :mod:`puma_bench.core.numba_cache`; :mod:`puma_bench.problem.problem` imports this module lazily.

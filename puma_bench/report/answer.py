@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from puma_bench.core import cpu_target
 from puma_bench.core.provenance import package_versions
 
 from . import analysis as an
@@ -51,6 +52,11 @@ def footer(sections, runs, command: str, opts, commit: str | None) -> list[str]:
              ", ".join(f"{p} {versions.get(p, 'not installed')}" for p in REPORT_PACKAGES) + ".\n")
     commits = sorted({str(r.summary.get("git_commit", "unknown")) for r in runs})
     L.append(f"Runs made by git commit(s): {', '.join(f'`{c}`' for c in commits) or 'none'}.\n")
+    targets = sorted({str(r.summary.get("cpu_target", "not recorded")) for r in runs})
+    L.append(f"CPU target of the runs' arithmetic (puma_bench.core.cpu_target; `{cpu_target.TARGET}` gives the "
+             f"same bits on every x86-64 host with AVX2 and FMA): {', '.join(f'`{t}`' for t in targets) or 'none'}."
+             + (" The runs were made on different targets: re-running one may not give its bits." if len(targets) > 1
+                else "") + "\n")
     vers: dict = {}
     for r in runs:
         v = r.summary.get("versions")

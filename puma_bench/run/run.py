@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from puma_bench.core import schema
+from puma_bench.core import cpu_target, schema
 from puma_bench.core.provenance import git_commit, package_versions
 from puma_bench.indicators.hypervolume import hypervolume
 from puma_bench.indicators.metrics import Archive, best_compromise
@@ -95,9 +95,12 @@ def _tables(res: RunResult, archive: Archive, n_joints: int) -> tuple[pd.DataFra
 
 def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = (), config_yaml: str = "",
             say: Callable[[str], None] | None = print, command: str = "",
-            extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+            extra: Mapping[str, Any] | None = None,
+            evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None) -> dict[str, Any]:
     """Run one optimisation described by the (resolved, validated) config and write its files.
 
+    ``evaluate``: the batched evaluation to use instead of the problem's own, e.g. a member's of
+    :class:`puma_bench.run.lockstep.Lockstep` (runs batched across seeds; the same bits).
     Returns the summary (also written, last, as summary.json).
     """
     run_dir = Path(run_dir)
@@ -107,6 +110,8 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
     scenario = load_scenario(cfg["scenario"], robot=robot_cfg)
     scenario = dataclasses.replace(scenario, hv_reference=hv_reference(scenario))  # auto: resolved once per problem
     problem = batch_problem(scenario, evaluator=cfg["evaluator"], num_threads=int(cfg["num_threads"]))
+    if evaluate is not None:
+        problem = dataclasses.replace(problem, evaluate=evaluate)
     spec = RunSpec(algorithm=cfg["algorithm"], operators=cfg["operators"], pop_size=int(cfg["pop_size"]),
                    n_gen=int(cfg["n_gen"]), seed=int(cfg["seed"]), options=cfg["backend"])
     backend = get_backend(cfg["backend"]["name"])
@@ -172,7 +177,7 @@ def write_run(run_dir: Path, scenario: Scenario, robot: str, res: RunResult, obs
         "best_compromise": {"gains": dict(zip(var, map(float, res.X[best]))),
                             "iae": dict(zip(obj, map(float, res.F[best])))},
         "versions": package_versions(), "git_commit": git_commit(), "command": "",
-        "platform": platform.platform(),
+        "platform": platform.platform(), "cpu_target": cpu_target.describe(),
         **fields,
     }
     results.write_run(run_dir, scenario.n_joints, history=observer.history(), population=pop, archive=arc,
