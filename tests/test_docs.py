@@ -85,6 +85,9 @@ CHECK_ONLY: list[tuple[str, str, dict]] = [
      "the study on a multi-node Slurm cluster with a shared file system; tests/app/test_slurm.py runs "
      "experiment=study_smoke through this launcher (batches of 20, 6 jobs per task) on a single-node one", {}),
     (r"experiment=study", "the study: 2,550 runs, about 45 minutes", {}),
+    (r"^python -m puma_bench\.study \S+ --verify \d+$",
+     "re-runs runs of a finished study (experiments/study exists only after it); tests/run/test_verify.py runs "
+     "--verify on real sweeps, one made on another CPU target", {}),
     (r"hydra/launcher=submitit_slurm", "needs a Slurm cluster (tests/app/test_slurm.py runs one of its own)", {}),
     (r"^(apt-get install -y slurm|mkdir -p /run/munge|H=|printf |slurmctld)",
      "sets up a one-machine Slurm as root (apt, munge, slurmctld); tests/app/slurm_cluster.py does the same "

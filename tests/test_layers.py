@@ -77,6 +77,13 @@ DEFERRED = {
     "pyarrow": "tracking.rerun_draw's Arrow columns, used only with rerun (its module imports without it)",
     "submitit": "app.slurm's launcher, as Hydra's submitit plugin does: imported only to launch (every CLI call "
                 "imports the launcher's module to register its config)",
+    "puma_bench.run.verify": "pandas (run.results) and the run's modules: only `python -m puma_bench.study "
+                             "--verify` re-runs runs",
+    "numba.core": "core.cpu_target reads numba's codegen only in describe(): pin() runs before numba starts, "
+                  "so its module must not import it",
+    "numpy._core._multiarray_umath": "numpy's dispatch table: core.cpu_target reads it only in describe() (pin() "
+                                     "runs before numpy starts, so its module must not import it), "
+                                     "core.disk_cache in a cache key",
     "fcntl": "POSIX only: app.folders imports where fcntl is missing, its lock needs it",
 }
 

@@ -39,7 +39,6 @@ defaults:
   - override /scenario: realistic
   - override /robot: puma560
   - override /tracking: none
-  - override /hydra/launcher: joblib   # as the committed study ran (the app's launcher gives the same bits)
 experiment_name: study
 print_every: 0
 study:
@@ -53,7 +52,7 @@ study:
   simulate: true
 hydra:
   launcher:
-    n_jobs: 2
+    n_jobs: 2        # the app's launcher (conf/hydra/launcher/puma_bench.yaml): 2 workers, jobs in lockstep groups
   sweep:
     dir: ${output_root}/study        # fixed: the same command resumes into it
     subdir: ${hydra.job.override_dirname}   # named by the overrides, not by a job number, so edits keep finished runs

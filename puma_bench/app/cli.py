@@ -15,6 +15,7 @@ import itertools
 import re
 import sys
 import traceback
+from dataclasses import dataclass
 from pathlib import Path
 
 import hydra
@@ -35,7 +36,7 @@ from puma_bench.optimise.backends import available_backends
 from puma_bench.tracking.mlflow_tracker import MlflowTracker
 from puma_bench.tracking.rerun_tracker import RerunTracker, disable_analytics, is_light
 
-from . import completion
+from . import completion, gathering
 from .callbacks import missing_outputs, print_pending_table, resume_finished
 from .config import ConfigError, validate
 from .console import job_say, shown, slow_step
@@ -227,18 +228,28 @@ def _task(cfg: DictConfig) -> float | None:
     except FolderError as err:
         print(f"puma_bench: error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
+    held = True
     try:
-        return _locked_task(cfg, hc, run_dir)
+        job = _prepare(cfg, hc, run_dir)
+        if not isinstance(job, Job):
+            return job                      # complete already: its final HV
+        if (group := gathering.collecting()) is not None:
+            held = False                    # the group releases the folder when the run is over
+            return group.add(job, lock)
+        return job.run()
     finally:
-        lock.release()
+        if held:
+            lock.release()
 
 
-def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
+def _prepare(cfg: DictConfig, hc, run_dir: Path) -> Job | float:
+    """What a job does before it runs: the final HV of a run that is complete already (skipped), or the
+    :class:`Job` to run (its config resolved, the kernel compiled or loaded, its trackers made)."""
     from puma_bench.run import results
-    from puma_bench.run.run import execute
 
     # in a sweep every line of the job says which job it is, [3], whichever launcher interleaves them
-    say = job_say(hc.job.num if hc.mode == RunMode.MULTIRUN else None)
+    job_num = hc.job.num if hc.mode == RunMode.MULTIRUN else None
+    say = job_say(job_num)
     plain = to_plain(cfg)
     digest = results.config_digest(plain)
     done = results.read_summary(run_dir)
@@ -264,25 +275,45 @@ def _locked_task(cfg: DictConfig, hc, run_dir: Path) -> float | None:
         light = hc.mode == RunMode.MULTIRUN and is_light(plain["tracking"], hc.job.num)  # a big sweep stays small
         trackers.append(RerunTracker(plain["tracking"], light=light))
     command = " ".join(["python -m puma_bench", *hc.overrides.task])
-    try:
-        summary = execute(plain, run_dir, trackers=trackers, config_yaml=OmegaConf.to_yaml(cfg), command=command,
-                          extra={"config_digest": digest}, say=say)
-    except BaseException as err:
+    return Job(plain=plain, run_dir=run_dir, trackers=trackers, config_yaml=OmegaConf.to_yaml(cfg), command=command,
+               digest=digest, job_num=job_num)
+
+
+@dataclass
+class Job:
+    """A prepared job: :meth:`run` runs it (alone, or in a lockstep group with its ``evaluate``), writes its
+    folder (or error.json) and says its last line."""
+
+    plain: dict
+    run_dir: Path
+    trackers: list
+    config_yaml: str
+    command: str
+    digest: str
+    job_num: int | None
+
+    def run(self, evaluate=None, say=None) -> float:
+        from puma_bench.run import results
+        from puma_bench.run.run import execute
+
+        say = say or job_say(self.job_num)
         try:
-            results.write_json({"type": type(err).__name__, "message": str(err),
-                                "traceback": traceback.format_exc()}, run_dir / results.ERROR)
-        except OSError:
-            pass   # e.g. the disk is full: the one line below still says why
-        if results.is_disk_full(err):
-            print(f"puma_bench: error: No space left on device: {run_dir}", file=sys.stderr)
-            raise SystemExit(1) from None
-        raise
-    extra = ""
-    if plain["experiment_name"] == "paper":
-        extra = "  (the paper, MATLAB R2012a: 0.3341 s)"
-    say(f"done: final HV {summary['final_hv']:.4f}, archive HV {summary['final_archive_hv']:.4f}, "
-        f"elapsed time {summary['wall_time']:.4f} s{extra}; results in {shown(run_dir)}")
-    return summary["final_hv"]
+            summary = execute(self.plain, self.run_dir, trackers=self.trackers, config_yaml=self.config_yaml,
+                              command=self.command, extra={"config_digest": self.digest}, say=say, evaluate=evaluate)
+        except BaseException as err:
+            try:
+                results.write_json({"type": type(err).__name__, "message": str(err),
+                                    "traceback": traceback.format_exc()}, self.run_dir / results.ERROR)
+            except OSError:
+                pass   # e.g. the disk is full: the one line below still says why
+            if results.is_disk_full(err):
+                print(f"puma_bench: error: No space left on device: {self.run_dir}", file=sys.stderr)
+                raise SystemExit(1) from None
+            raise
+        extra = "  (the paper, MATLAB R2012a: 0.3341 s)" if self.plain["experiment_name"] == "paper" else ""
+        say(f"done: final HV {summary['final_hv']:.4f}, archive HV {summary['final_archive_hv']:.4f}, "
+            f"elapsed time {summary['wall_time']:.4f} s{extra}; results in {shown(self.run_dir)}")
+        return summary["final_hv"]
 
 
 _app = hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="config")(_task)

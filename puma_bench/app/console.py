@@ -49,6 +49,30 @@ def job_say(job: int | None) -> Callable[[str], None]:
     return out
 
 
+@contextlib.contextmanager
+def own_log_say(job: int | None, log_file: Path) -> Iterator[Callable[[str], None]]:
+    """:func:`job_say` for a job that runs in a thread beside others (a batch, :mod:`puma_bench.app.gathering`):
+    its lines go to its own log file (appended, the format of conf/hydra/job_logging/puma_bench.yaml)
+    through a logger of its own, not through the root logger that Hydra points at one job at a time."""
+    prefix = "" if job is None else f"[{job}] "
+    logger = logging.getLogger(f"{JOB_LOG.name}.batched.{id(log_file)}")
+    logger.propagate = False
+    logger.setLevel(logging.INFO)
+    handler = logging.FileHandler(log_file, mode="a")
+    handler.setFormatter(logging.Formatter(f"[%(asctime)s][{JOB_LOG.name}][%(levelname)s] - %(message)s"))
+    logger.addHandler(handler)
+
+    def out(line: str) -> None:
+        say(prefix + line)
+        logger.info(line)
+
+    try:
+        yield out
+    finally:
+        logger.removeHandler(handler)
+        handler.close()
+
+
 class Step:
     """Handle of :func:`slow_step`: set ``done`` to the text of the closing line."""
 

@@ -51,9 +51,15 @@ from omegaconf import DictConfig, open_dict
 from puma_bench.core.lifecycle import die_with_parent, fork_blocker
 from puma_bench.core.threads import JOBS_AT_ONCE, available_cores, threads_per_job  # JOBS_AT_ONCE: read in a worker
 
+from . import gathering
 from .console import say
 
 log = logging.getLogger(__name__)
+
+# jobs per lockstep group with lockstep: auto. A group is one thread per run in one process: 16 keeps its
+# threads and memory small while a round's kernel call holds 16 populations; a 2,460-job study makes 154
+# groups, enough for the workers to share the load as groups of unequal cost end
+LOCKSTEP_AUTO = 16
 
 _ACTIVE: PoolLauncher | None = None   # the launcher whose jobs a forked worker runs (inherited by fork)
 
@@ -85,6 +91,23 @@ def _job(idx: int, overrides: list[str]) -> JobReturn | _Exit:
         return _Exit(exc.code)
 
 
+def _group(idx: int, overrides: list[list[str]]) -> tuple[list[JobReturn], _Exit | None]:
+    assert _ACTIVE is not None, "a puma_bench launcher worker runs only in a process forked by launch()"
+    return _ACTIVE.run_group(idx, overrides)
+
+
+def lockstep_groups(n_jobs: int, workers: int, size: Any) -> list[range]:
+    """The jobs 0..n_jobs-1 cut into consecutive groups of near-equal size, each run in lockstep: at least one
+    per worker, each of at most ``size`` jobs (``auto``: :data:`LOCKSTEP_AUTO`)."""
+    given = size
+    size = LOCKSTEP_AUTO if size == "auto" else int(size)
+    if size < 1:
+        raise ValueError(f"hydra.launcher.lockstep must be auto or an integer >= 1, got {given!r}")
+    count = max(min(workers, n_jobs), -(-n_jobs // size))
+    edges = [round(i * n_jobs / count) for i in range(count + 1)]
+    return [range(a, b) for a, b in zip(edges, edges[1:]) if b > a]
+
+
 def _compile_once(config: DictConfig, threads_per_job: int) -> None:
     """The serial kernel, when the jobs will use it and it is not yet in numba's cache, is compiled here,
     once, saying so first, before the fork: the workers then load it from the cache instead of each
@@ -111,11 +134,13 @@ def _warm_up_sweep_end() -> None:
 
 
 class PoolLauncher(Launcher):
-    """``n_jobs`` jobs at once (``auto``: one per core of this process's CPU affinity) in forked workers."""
+    """``n_jobs`` jobs at once (``auto``: one per core of this process's CPU affinity) in forked workers, in
+    groups of up to ``lockstep`` jobs run in lockstep (:mod:`puma_bench.app.gathering`; 1: one job at a time)."""
 
-    def __init__(self, n_jobs: Any = "auto") -> None:
+    def __init__(self, n_jobs: Any = "auto", lockstep: Any = "auto") -> None:
         super().__init__()
         self.n_jobs = n_jobs
+        self.lockstep = lockstep
         self.config: DictConfig | None = None
         self.task_function: TaskFunction | None = None
         self.hydra_context: HydraContext | None = None
@@ -136,6 +161,22 @@ class PoolLauncher(Launcher):
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         return ret
 
+    def run_group(self, idx: int, overrides: Sequence[Sequence[str]]) -> tuple[list[JobReturn], _Exit | None]:
+        """Jobs ``idx``, ``idx + 1``, ... as one lockstep group: prepared one by one through Hydra, then run
+        together. A job that exits while being prepared (its folder is locked) stops the group there, as the basic
+        launcher starts no job after it; the jobs prepared before it still run."""
+        rets: list[JobReturn] = []
+        stop = None
+        with gathering.gather() as jobs:
+            for i, o in enumerate(overrides):
+                try:
+                    rets.append(self.run_one(idx + i, o))
+                except SystemExit as exc:
+                    stop = _Exit(exc.code)
+                    break
+        code = gathering.settle(rets, jobs.run())
+        return rets, (_Exit(code) if code is not None else None) or stop
+
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
         global _ACTIVE
         setup_globals()
@@ -150,9 +191,18 @@ class PoolLauncher(Launcher):
         log.info(f"Launching {len(job_overrides)} jobs locally, {workers} at a time")
         for i, overrides in enumerate(job_overrides):
             log.info(f"\t#{initial_job_idx + i} : {' '.join(filter_overrides(overrides))}")
+        groups = lockstep_groups(len(job_overrides), workers, self.lockstep) if self.lockstep != 1 else None
         if workers == 1:
             os.environ[JOBS_AT_ONCE] = "1"
-            return [self.run_one(initial_job_idx + i, o) for i, o in enumerate(job_overrides)]
+            if groups is None:
+                return [self.run_one(initial_job_idx + i, o) for i, o in enumerate(job_overrides)]
+            out: list[JobReturn] = []
+            for g in groups:
+                rets, stop_at = self.run_group(initial_job_idx + g.start, [job_overrides[i] for i in g])
+                out += rets
+                if stop_at is not None:
+                    raise SystemExit(stop_at.code)
+            return out
         num_threads = self.config["num_threads"]   # a job's threads (puma_bench.core.threads)
         threads = threads_per_job(workers) if num_threads == "auto" else int(num_threads)
         sys.stdout.flush()   # a line buffered here would be printed again by every worker
@@ -164,7 +214,11 @@ class PoolLauncher(Launcher):
         try:
             with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
                                      initializer=_worker_init, initargs=(workers,)) as pool:
-                futures = [pool.submit(_job, initial_job_idx + i, list(o)) for i, o in enumerate(job_overrides)]
+                if groups is None:
+                    futures = [pool.submit(_job, initial_job_idx + i, list(o)) for i, o in enumerate(job_overrides)]
+                else:
+                    futures = [pool.submit(_group, initial_job_idx + g.start, [list(job_overrides[i]) for i in g])
+                               for g in groups]
                 # every worker is forked by the first submit (fork context): a thread is safe from here on
                 warm = threading.Thread(target=_warm_up_sweep_end, name="puma_bench-warm-up", daemon=True)
                 warm.start()
@@ -173,6 +227,8 @@ class PoolLauncher(Launcher):
                         if f.cancelled():
                             continue
                         r = f.result()   # a worker that died raises BrokenProcessPool here
+                        if isinstance(r, tuple):   # a lockstep group: its jobs' returns, and its exit if one exited
+                            r = r[1]
                         if isinstance(r, _Exit) and not stop:
                             stop.append(r)   # as the basic launcher stops at such a job: start no other
                             for g in futures:
@@ -187,4 +243,6 @@ class PoolLauncher(Launcher):
                 warm.join()   # no import in progress when this process forks again (a later batch)
         if stop:
             raise SystemExit(stop[0].code)
-        return [f.result() for f in futures]
+        if groups is None:
+            return [f.result() for f in futures]
+        return [ret for f in futures for ret in f.result()[0]]

@@ -74,12 +74,17 @@ def _quote(path: Path) -> str:
 
 
 def check_launcher(hydra_cfg: Any) -> None:
-    """The launcher options we pass: the app's n_jobs is auto or >= 1; joblib's a non-zero integer (-1: every core)."""
+    """The launcher options we pass: the app's n_jobs and lockstep are auto or >= 1; joblib's n_jobs a non-zero
+    integer (-1: every core)."""
     launcher = hydra_cfg.get("launcher") or {}
     if str(launcher.get("_target_", "")).endswith("PoolLauncher"):
         n = launcher.get("n_jobs")
         if n != "auto" and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
             raise ConfigError(f"hydra.launcher.n_jobs must be 'auto' (one per core) or an integer >= 1, got {n!r}")
+        k = launcher.get("lockstep", "auto")
+        if k != "auto" and (isinstance(k, bool) or not isinstance(k, int) or k < 1):
+            raise ConfigError(f"hydra.launcher.lockstep must be 'auto' (groups of up to 16) or an integer >= 1 "
+                              f"(1: one job after another), got {k!r}")
     if "joblib" in str(launcher.get("_target_", "")):
         n = launcher.get("n_jobs")
         if isinstance(n, bool) or not isinstance(n, int) or n == 0:

@@ -3,7 +3,9 @@
 Why. The study's jobs are small (72 to 4,160 evaluations, seconds each), and each Slurm array task pays
 a scheduling slot, an interpreter start and the imports (Hydra, pymoo, Pinocchio; several seconds), so
 one task per job spends more time starting than computing. Here one array task runs ``group_size``
-consecutive jobs of the batch one after another, each through Hydra's ``run_job`` exactly as
+consecutive jobs of the batch, in lockstep (``lockstep: true``, the default: prepared one after another,
+then run together, one kernel call per round of their candidates, :mod:`puma_bench.app.gathering`; the
+same bits as one by one), each prepared through Hydra's ``run_job`` exactly as
 ``hydra/launcher=submitit_slurm`` runs its one job (:meth:`BaseSubmititLauncher.__call__`): the same
 config, job number, run folder and log file per job, so the same bits; a finished job is skipped by the
 app (``summary.json`` with the same config digest), so a resume works per job, not per group. A job that
@@ -34,6 +36,8 @@ from omegaconf import OmegaConf
 from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf, SlurmQueueConf
 from hydra_plugins.hydra_submitit_launcher.submitit_launcher import SlurmLauncher
 
+from . import gathering
+
 log = logging.getLogger(__name__)
 
 NAME = "puma_bench_slurm"   # the option of the hydra/launcher group
@@ -42,7 +46,8 @@ NAME = "puma_bench_slurm"   # the option of the hydra/launcher group
 @dataclass
 class GroupedSlurmConf(SlurmQueueConf):
     _target_: str = "hydra_plugins.puma_bench_study.GroupedSubmititLauncher"
-    group_size: int = 1   # jobs run one after another in one Slurm array task
+    group_size: int = 1   # jobs run in one Slurm array task
+    lockstep: bool = True  # a task's jobs run together in lockstep (puma_bench.app.gathering), else one by one
     # the local launchers' key, which conf/experiment/study.yaml sets (a schema of Hydra's refuses an unknown
     # key, so submitit_slurm cannot run the study): accepted and unused, a task's threads are cpus_per_task
     n_jobs: Any | None = None
@@ -64,14 +69,21 @@ def groups(n_jobs: int, group_size: int) -> list[range]:
 class GroupedSubmititLauncher(SlurmLauncher):
     """:class:`SlurmLauncher` whose array tasks each run a group of jobs (see the module's docstring)."""
 
-    def __init__(self, group_size: int = 1, n_jobs: Any = None, **params: Any) -> None:
+    def __init__(self, group_size: int = 1, n_jobs: Any = None, lockstep: bool = True, **params: Any) -> None:
         super().__init__(**params)
         self.group_size = int(group_size)
+        self.lockstep = bool(lockstep)
         groups(1, self.group_size)   # a bad group_size is refused when the sweep starts, before any folder
 
     def run_group(self, jobs: list[tuple]) -> list[JobReturn]:
-        """One array task: each job's ``__call__`` arguments in turn (as submitit_slurm's task runs one)."""
-        return [self(*job) for job in jobs]
+        """One array task: each job's ``__call__`` arguments in turn (as submitit_slurm's task runs one); with
+        ``lockstep``, the jobs are prepared in turn and then run together (:mod:`puma_bench.app.gathering`)."""
+        if not self.lockstep or len(jobs) == 1:
+            return [self(*job) for job in jobs]
+        with gathering.gather() as group:
+            rets = [self(*job) for job in jobs]
+        gathering.settle(rets, group.run())   # a run that exited is a failed job of the array, as one alone
+        return rets
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
         import submitit  # as Hydra's launcher does: the plugin scan stays fast

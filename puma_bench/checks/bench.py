@@ -10,7 +10,8 @@ overhead, by appending a function that takes the parsed args and prints its tabl
 * ``compile``: cold compile (fresh NUMBA_CACHE_DIR) and cached start of the kernel, in subprocesses.
 * ``optimizer``, ``tracking``: optimiser overhead per generation; a default run with tracking on / off.
 * ``api``: ``evaluate(X, "realistic")`` by name against a loaded Scenario at N = 200.
-* ``e2e``: ``python -m puma_bench experiment=realvalued seed=0..9`` as typed (the app's launcher), then
+* ``e2e``: ``python -m puma_bench experiment=realvalued seed=0..9`` as typed (the app's launcher, its jobs in
+  lockstep groups), then one job after another (``hydra.launcher.lockstep=1``: the launcher before lockstep),
   with ``hydra/launcher=basic`` and ``hydra/launcher=joblib``, against the kernel's one-thread time for
   the same simulations, and their ratio (``--e2e-python``: other checkouts side by side).
 """
@@ -247,7 +248,8 @@ def section_e2e(args) -> None:
           f"at start, {os.cpu_count()} cores")
     k0 = _kernel_time(n, pop, gens, args.scenario)
     print(f"  kernel alone, 1 thread, {n * pop * (gens + 1):,} simulations in batches of {pop}: {k0:.1f} s")
-    launchers = {"as typed": [], "basic": ["hydra/launcher=basic"], "joblib": ["hydra/launcher=joblib"]}
+    launchers = {"as typed": [], "one by one": ["hydra.launcher.lockstep=1"], "basic": ["hydra/launcher=basic"],
+                 "joblib": ["hydra/launcher=joblib"]}
     unknown = sorted(set(args.e2e_variants) - set(launchers))
     if unknown:
         raise SystemExit(f"--e2e-variants: unknown {', '.join(unknown)}; allowed: {', '.join(launchers)}")
@@ -296,8 +298,9 @@ def main(argv=None) -> None:
         default=1,
         help="sweeps per variant, rounds in alternating order (the best ratio is kept)",
     )
-    ap.add_argument("--e2e-variants", nargs="+", default=["as typed", "basic", "joblib"],
-                    help="launchers of the end-to-end sweep: 'as typed' (the app's), basic, joblib")
+    ap.add_argument("--e2e-variants", nargs="+", default=["as typed", "one by one", "basic", "joblib"],
+                    help="launchers of the end-to-end sweep: 'as typed' (the app's), 'one by one' (its jobs one "
+                         "after another), basic, joblib")
     ap.add_argument("--e2e-python", nargs="*", default=[],
                     help="more interpreters for the end-to-end section (e.g. another checkout's .venv/bin/python)")
     args = ap.parse_args(argv)

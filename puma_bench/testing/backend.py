@@ -32,6 +32,7 @@ from puma_bench.core.paths import load_group
 from puma_bench.optimise.backends import get_backend
 from puma_bench.problem.interfaces import BatchProblem, Generation, RunResult, RunSpec
 from puma_bench.problem.problem import batch_problem
+from puma_bench.run.lockstep import Member, run_batch
 
 
 @dataclass
@@ -233,6 +234,21 @@ class BackendContract:
     def test_runs_without_an_observer(self, runs, problem, reproduced):
         alone = self.run_once(problem, self.make_spec(reproduced), observe=False)
         _same_bits(dataclasses.replace(runs(reproduced), reports=[]), alone)
+
+    def test_same_bits_in_a_lockstep_batch(self, runs, problem, reproduced):
+        """Three seeds run together, one thread each, every round of their candidates evaluated in one call
+        (:mod:`puma_bench.run.lockstep`, as the app's launcher batches a sweep): each the same bits as alone."""
+        seeds = (self.seed, self.seed + 1, self.seed + 2)
+        members = [Member(key="one problem", work=lambda evaluate, s=s: self.run_once(
+            dataclasses.replace(problem, evaluate=evaluate), self.make_spec(reproduced, seed=s))) for s in seeds]
+        steps = run_batch(members, lambda key: problem.evaluate)
+        for s, m in zip(seeds, members):
+            assert m.error is None, f"seed {s}: {m.error!r}"
+            _same_bits(runs(reproduced, seed=s), m.result)
+        step = steps["one problem"]
+        alone = [len(runs(reproduced, seed=s).batches) for s in seeds]
+        assert step.rows == sum(len(m.result.evaluated) for m in members)
+        assert max(alone) <= step.calls < sum(alone), "the runs' evaluations were not batched"
 
     def test_different_seed_different_result(self, runs, reproduced):
         a, b = runs(reproduced), runs(reproduced, seed=self.seed + 1)

@@ -6,3 +6,6 @@
 # submitit_* work as before). Same jobs, folders and bits under every launcher.
 _target_: hydra_plugins.puma_bench_study.PoolLauncher
 n_jobs: auto   # auto: one per core this process may use (its CPU affinity); or an integer >= 1
+lockstep: auto # jobs a worker runs together in lockstep, one kernel call per round of their candidates
+               # (puma_bench.app.gathering; the same bits as one by one): auto = groups of up to 16, at least one
+               # per worker; 1 = one job after another, as before

@@ -14,13 +14,16 @@ Differences from pymoo's NSGA-II, both faithful to Deb et al. 2002 in different 
 - initial population: uniform in the box in both; drawn from each back end's own generator.
 
 DEAP's tools draw from the ``random`` module; for reproducibility they are pointed, for the length
-of a run only, at a ``random.Random(seed)`` owned by the run (no global state is seeded or left).
+of a run only, at a ``random.Random(seed)`` owned by the run (no global state is seeded or left). The
+pointer is per thread (:class:`_ThreadRandom`), so runs batched across seeds in threads of one process
+(:mod:`puma_bench.run.lockstep`) each draw from their own generator.
 """
 
 from __future__ import annotations
 
 import contextlib
 import random
+import threading
 import time
 
 import numpy as np
@@ -37,18 +40,33 @@ from .base import BatchProblem, Generation, Observer, RunResult, RunSpec, TimedE
 ALGORITHMS = ("nsga2",)
 
 
+class _ThreadRandom:
+    """Stands for the ``random`` module in DEAP's operator modules: each attribute (``random``, ``sample``,
+    ``gauss`` ...) is the current thread's generator's, or the module's own outside a run."""
+
+    def __init__(self):
+        self._local = threading.local()
+
+    def __getattr__(self, name: str):
+        return getattr(getattr(self._local, "rng", None) or random, name)
+
+
+_RANDOM = _ThreadRandom()
+_MODULES = (deap_crossover, deap_mutation, deap_emo)
+
+
 @contextlib.contextmanager
 def _deap_random(rng: random.Random):
-    """Make DEAP's operator modules draw from ``rng`` instead of the global ``random`` module."""
-    modules = (deap_crossover, deap_mutation, deap_emo)
-    saved = [m.random for m in modules]
+    """Make DEAP's operator modules draw from ``rng`` in this thread instead of the global ``random`` module."""
+    for m in _MODULES:   # once per process, and idempotent: the stand-in stays, as ``random`` outside a run
+        if m.random is not _RANDOM:
+            m.random = _RANDOM
+    saved = getattr(_RANDOM._local, "rng", None)
+    _RANDOM._local.rng = rng
     try:
-        for m in modules:
-            m.random = rng
         yield
     finally:
-        for m, r in zip(modules, saved):
-            m.random = r
+        _RANDOM._local.rng = saved
 
 
 def _individual_class(n_obj: int):
