@@ -8,6 +8,8 @@ no simulation: the ``auto`` hypervolume reference point is left as ``None`` here
 
 from __future__ import annotations
 
+import json
+import threading
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -83,10 +85,31 @@ def _payload(value, robot: dict) -> float:
 def load_scenario(scenario: str | Mapping | Scenario = "realistic", robot: str | Mapping = "puma560") -> Scenario:
     """Resolve a scenario by name (``conf/scenario/<name>.yaml``), from a config mapping, or pass one through.
 
-    ``robot``: a robot name (``conf/robot/<name>.yaml``) or its config mapping.
+    ``robot``: a robot name (``conf/robot/<name>.yaml``) or its config mapping. Built once per process for
+    each distinct (scenario, robot) config (``_BUILT``): a sweep's runs, the app's validation and the
+    reference controller share it (building the stable gain space is ~0.2 s, its base region ~2.5 s);
+    an error is raised again on every call.
     """
     if isinstance(scenario, Scenario):
         return scenario
+    try:   # a config of plain values (names, numbers, lists, mappings): its JSON names it
+        key = json.dumps([scenario if isinstance(scenario, str) else to_plain(scenario),
+                          robot if isinstance(robot, str) else to_plain(robot)], sort_keys=True, allow_nan=True)
+    except TypeError:   # e.g. a numpy array in a robot mapping: built every time
+        return _build(scenario, robot)
+    with _BUILDING:   # runs of a lockstep group start together: one builds, the others get its Scenario
+        if key not in _BUILT:
+            if len(_BUILT) >= 32:
+                _BUILT.clear()
+            _BUILT[key] = _build(scenario, robot)
+        return _BUILT[key]
+
+
+_BUILT: dict[str, Scenario] = {}   # JSON key -> Scenario (frozen; consumers derive others with dataclasses.replace)
+_BUILDING = threading.RLock()
+
+
+def _build(scenario: str | Mapping, robot: str | Mapping) -> Scenario:
     if isinstance(scenario, str):
         if scenario not in group_options("scenario"):
             raise ValueError(

@@ -33,11 +33,16 @@ ratios and the roots.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 
+from puma_bench.core.disk_cache import cached_arrays
+
+from . import stability
 from .stability import _affine_parts, spectral_radius
 
 FREQUENCIES = 1024      # frequency grid (normalised w T in (0, pi]) on which Ms is evaluated
@@ -114,7 +119,18 @@ class BaseRegion:
 
 @cache
 def base_region(margins: Margins) -> BaseRegion:
-    """The base region of ``margins``, computed once per process.
+    """The base region of ``margins``: once per process, and kept on disk for the next ones
+    (:mod:`puma_bench.core.disk_cache`, keyed by the margins, the grids and this module's and
+    :mod:`.stability`'s source: the same bits as computed)."""
+    key = {"margins": dataclasses.asdict(margins), "base_points": BASE_POINTS, "frequencies": FREQUENCIES,
+           "rounds": _ROUNDS}
+    a = cached_arrays("base_region", key, (Path(__file__), Path(stability.__file__)),
+                      lambda: dataclasses.asdict(_compute_base_region(margins)))
+    return BaseRegion(a["kd"], a["lo"], a["hi"])
+
+
+def _compute_base_region(margins: Margins) -> BaseRegion:
+    """The base region of ``margins``.
 
     For each kd of the grid, from an admissible kp* (the least slack), the interval's ends are the
     nearest kp below and above kp* where a margin becomes active, in closed form per frequency w of
