@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from puma_bench.testing.servers import stop, wait_for_port
+
 DOCS = Path(__file__).resolve().parent
 
 SHOOT = r'''
@@ -157,20 +159,12 @@ def shoot(rrd: Path, png: Path, shot_python: str, *, blueprint: Path | None = No
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
     )
     try:
-        for _ in range(100):  # wait for the web server
-            with socket.socket() as s:
-                if s.connect_ex(("127.0.0.1", web)) == 0:
-                    break
-            time.sleep(0.1)
+        wait_for_port(web)
         url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
         png.parent.mkdir(parents=True, exist_ok=True)
         subprocess.run([shot_python, "-c", SHOOT, url, str(png), str(wait), size], check=True)
     finally:
-        server.terminate()
-        try:
-            server.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            server.kill()
+        stop(server)
     return png
 
 

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from puma_bench.testing.servers import stop, wait_for_port
 from puma_bench.tracking.merge import rerun_cli
 from puma_bench.tracking.rerun_draw import joint_color
 from puma_bench.tracking.rerun_setup import disable_analytics
@@ -88,11 +89,7 @@ def page(sweep, tmp_path_factory):
     opts.binary_location = CHROMIUM
     driver = None
     try:
-        for _ in range(100):   # the web server is up
-            with socket.socket() as s:
-                if s.connect_ex(("127.0.0.1", web)) == 0:
-                    break
-            time.sleep(0.1)
+        wait_for_port(web)
         driver = webdriver.Chrome(service=Service(DRIVER), options=opts)
         t0 = time.monotonic()
         driver.get(f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy")
@@ -100,11 +97,7 @@ def page(sweep, tmp_path_factory):
     finally:
         if driver is not None:
             driver.quit()
-        server.terminate()
-        try:
-            server.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            server.kill()
+        stop(server)
 
 
 def read_store(driver, kind: str, out: Path) -> RrdReader | None:

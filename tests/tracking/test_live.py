@@ -19,6 +19,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from puma_bench.testing.servers import stop, wait_for_port
 from puma_bench.tracking.base import RunMeta
 from puma_bench.tracking.merge import rerun_cli
 from puma_bench.tracking.rerun_setup import disable_analytics
@@ -72,22 +73,14 @@ def test_connect_streams_the_run_to_a_grpc_server(tmp_path):
     server = subprocess.Popen([str(rerun_cli()), "--port", str(port), "--save", str(received)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
-        for _ in range(100):   # the server listens
-            with socket.socket() as s:
-                if s.connect_ex(("127.0.0.1", port)) == 0:
-                    break
-            time.sleep(0.1)
+        wait_for_port(port)
         live = run_app(tmp_path / "live", "tracking.live=connect", f"tracking.url=rerun+http://127.0.0.1:{port}/proxy")
         for _ in range(100):   # the server writes what it received as it goes
             if received.is_file() and hv_rows(received):
                 break
             time.sleep(0.1)
     finally:
-        server.terminate()
-        try:
-            server.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            server.kill()
+        stop(server)
     plain = run_app(tmp_path / "plain")
     # the server got the run's recording: same ids, and every generation's archive HV as run.rrd holds it
     rec = recordings(live / "run.rrd")
