@@ -4,6 +4,7 @@ each run keeps its own folder, recording and log, and its log holds its own line
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -46,3 +47,28 @@ def test_lockstep_setting_is_checked(tmp_path):
     assert proc.returncode == 2 and proc.stderr.strip().count("\n") == 0, proc.stderr   # one line
     assert "hydra.launcher.lockstep must be 'auto' (groups of up to 16) or an integer >= 1" in proc.stderr
     assert not (tmp_path / "s").exists()                                                  # nothing written
+
+
+def test_a_locked_folder_stops_the_group_there_as_the_basic_launcher_does(tmp_path):
+    """A resumed sweep whose job 2 folder is held by another process: jobs 0 and 1 (prepared before it) run
+    and complete, job 2 is refused in one line naming the holder, job 3 never starts; exit 2."""
+    from puma_bench.app.folders import FolderLock
+
+    sweep = tmp_path / "sweep"
+    call = [sys.executable, "-m", "puma_bench", *SMOKE, "tracking=none", "hydra.launcher.n_jobs=1",
+            f"hydra.sweep.dir={sweep}"]
+    assert subprocess.run(call, capture_output=True, text=True, timeout=600).returncode == 0
+    runs = results.find_runs([sweep])
+    for run in runs:                                   # as if the sweep had been killed: every run to do again
+        (run / results.SUMMARY).unlink()
+    lock = FolderLock(runs[2], "run").acquire()
+    try:
+        proc = subprocess.run(call, capture_output=True, text=True, timeout=600)
+    finally:
+        lock.release()
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("puma_bench: error:")]
+    assert len(errors) == 1 and str(os.getpid()) in errors[0], proc.stderr
+    assert [results.run_status(r)[0] == "complete" for r in runs] == [True, True, False, False]
+    assert "[0] done: final HV" in proc.stdout and "[1] done: final HV" in proc.stdout
+    assert "[3] " not in proc.stdout                      # job 3 never started
