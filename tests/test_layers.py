@@ -69,7 +69,8 @@ DEFERRED = {
                             "(Plugins.instance(), in cli.main), which re-executes hydra's core plugin modules "
                             "in place, so that its base class is the one Hydra then uses",
     "puma_bench.checks.validity": "pandas: the study's sweeper imports it only to write its report",
-    "puma_bench.optimise.backends.pymoo_backend": "pymoo: TuningProblem.pymoo() only",
+    "puma_bench.optimise.backends.pymoo_backend": "pymoo: TuningProblem.pymoo() and checks.validity's NSGA-II run "
+                                                  "only",
     "puma_bench.optimise.operators": "pymoo: config.validate only (`import puma_bench.app.config` stays light)",
     "pymoo": "checks.validity's own NSGA-II run (its module imports without pymoo)",
     "hydra": "checks.bench composes the default config only in its sections (outside app: its module imports "
@@ -94,8 +95,9 @@ CONFINED = {"rerun": {"tracking"}, "rerun_cli": {"tracking"}, "mlflow": {"tracki
             "_pytest": {"testing"}, "statsmodels": {"report"}}
 # (module, library): why it is imported outside its layer
 CONFINED_EXCEPTIONS = {
-    ("puma_bench.checks.validity", "pymoo"): "the validity check's own NSGA-II and pymoo Problem (one pymoo "
-                                             "adapter used through the back-end interface: issue 27 item 2)",
+    ("puma_bench.checks.validity", "pymoo"): "the validity check's NSGA-II algorithm, run step by step from its "
+                                             "uniform first population on the back end's pymoo problem "
+                                             "(PymooProblem, the one adapter)",
     ("puma_bench.run.tuning", "optuna"): "TuningProblem.optuna(): the Optuna objective's distributions",
     ("puma_bench.core.paths", "omegaconf"): "to_plain: the model's loaders accept a Hydra DictConfig",
     ("puma_bench.report.loading", "omegaconf"): "reads a sweep's multirun.yaml (the recorded report question)",
@@ -112,7 +114,8 @@ BIG_MODULES = {
                                 "a split per group as robot_schema was",
     "puma_bench.dynamics.kernel": "one numba kernel: the block loop and its stages share compiled helpers "
                                   "(splitting the compiled module changes the cache)",
-    "puma_bench.checks.validity": "pending split, issue 27 item 3 (its NSGA-II goes to the back end: item 2)",
+    "puma_bench.checks.validity": "pending split, issue 27 item 3 (its NSGA-II runs on the back end's pymoo "
+                                  "problem)",
 }
 # functions over the budget (module, qualified name): why
 BIG_FUNCTIONS = {

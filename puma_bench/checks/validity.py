@@ -191,28 +191,19 @@ class _Counter:
 
 def _nsga2(sc: Scenario, pop_size: int, n_gen: int, seed: int, X0: np.ndarray):
     """All (X, F, diverged) a pymoo NSGA-II run evaluates on the in-box problem (default operators),
-    from the initial population ``X0`` (pop_size, n_var)."""
+    from the initial population ``X0`` (pop_size, n_var): the back end's pymoo problem, which keeps what
+    it evaluated."""
     from pymoo.algorithms.moo.nsga2 import NSGA2
-    from pymoo.core.problem import Problem
 
-    bp = batch_problem(sc)
-    log = []
+    from puma_bench.optimise.backends.pymoo_backend import PymooProblem
 
-    class _P(Problem):
-        def __init__(self):
-            super().__init__(n_var=bp.n_var, n_obj=bp.n_obj, xl=bp.xl, xu=bp.xu)
-
-        def _evaluate(self, X, out, *args, **kwargs):
-            F, div = bp.evaluate(X)
-            out["F"] = F
-            log.append((np.array(X, copy=True), F, div))
-
+    problem = PymooProblem(batch_problem(sc))
     algo = NSGA2(pop_size=pop_size, sampling=X0)
-    algo.setup(_P(), termination=("n_gen", n_gen + 1), seed=seed, verbose=False)
+    algo.setup(problem, termination=("n_gen", n_gen + 1), seed=seed, verbose=False)
     while algo.has_next():
         algo.next()
-    X, F, D = (np.concatenate(parts) for parts in zip(*log))
-    return X, F, D.astype(bool)
+    X, F, D = problem.drain()
+    return X, F, np.asarray(D, dtype=bool)
 
 
 def _probes(sc: Scenario, scales, robot: str, best: np.ndarray) -> list[tuple[str, np.ndarray]]:

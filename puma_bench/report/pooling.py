@@ -28,31 +28,16 @@ class PoolingError(ValueError):
     """Runs that would be pooled differ in config keys that are not factors of the report."""
 
 
-def flatten(d, prefix: str = "") -> dict:
-    out = {}
-    if isinstance(d, dict):
-        for k, v in d.items():
-            out.update(flatten(v, f"{prefix}{k}."))
-        return out
-    return {prefix[:-1]: repr(d)}
-
-
 def _under(key: str, prefixes) -> bool:
     return any(key == p or key.startswith(p + ".") for p in prefixes)
 
 
-def run_config(path: Path) -> dict | None:
-    """The run's flattened ``.hydra/config.yaml`` (None if it has none or it is unreadable)."""
-    f = Path(path) / ".hydra" / "config.yaml"
-    try:
-        # libyaml's safe loader where PyYAML has it: the pure-Python one took ~0.15 s per run here (a
-        # 2,550-run study spent 6 min on it); the same documents, the same values
-        d = yaml.load(f.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
-    except (OSError, yaml.YAMLError):
+def flat_config(run) -> dict | None:
+    """The run's flattened config, each value as its ``repr`` (the form configs are compared in), from what
+    loading read once (``Run.config``, :func:`run_values`); None if the run has no readable config."""
+    if not run.config:
         return None
-    if not isinstance(d, dict):
-        return None
-    return {k: v for k, v in flatten(d).items() if not _under(k, IGNORED_PREFIXES)}
+    return {k: repr(v) for k, v in run.config.items() if not _under(k, IGNORED_PREFIXES)}
 
 
 def _differing(configs: list[dict]) -> set[str]:
@@ -62,7 +47,8 @@ def _differing(configs: list[dict]) -> set[str]:
 
 def run_values(path: Path) -> dict:
     """The run's flattened ``.hydra/config.yaml`` with its values as YAML gave them ({} if unreadable):
-    what a config key a report groups by reads (``operators.mutation.range`` -> 0.05)."""
+    what a config key a report groups by reads (``operators.mutation.range`` -> 0.05). Read once per run, by
+    loading (``Run.config``); :func:`flat_config` derives the compared form from it."""
     f = Path(path) / ".hydra" / "config.yaml"
     try:
         d = yaml.load(f.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
@@ -90,7 +76,7 @@ def varied_keys(runs, factors) -> list[str]:
     for r in runs:
         sections.setdefault((r.scenario, r.robot, r.n_obj), []).append(r)
     for members in sections.values():
-        cfgs = {r.path: c for r in members if (c := run_config(r.path)) is not None}
+        cfgs = {r.path: c for r in members if (c := flat_config(r)) is not None}
         for k in _differing(list(cfgs.values())):
             if _under(k, SECTION_PREFIXES) or _under(k, [f for f in factors if f not in FACTOR_PREFIXES]):
                 continue
@@ -118,7 +104,7 @@ def check_pooling(runs, factors) -> list[str]:
     for skey, members in sections.items():
         cfgs = {}
         for r in members:
-            c = run_config(r.path)
+            c = flat_config(r)
             if c is None:
                 notes.append(f"run `{r.path.name}` has no readable .hydra/config.yaml: its config could not be checked")
             else:
