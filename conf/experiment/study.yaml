@@ -11,27 +11,24 @@
 #   fixed-point baselines (best uniform gain vector, the paper's Table 1): evaluated once per problem by
 #            the report (puma_bench.app.study.fixed_baselines), rows of the same long table.
 #
-# Seeds: 30 in every arm (Arcuri & Briand's minimum). The power calculation
-# (puma_bench.report.power.seeds_for_power, 4,000 simulated replicates per n): two-sided Wilcoxon
-# rank-sum, Holm over the m = 16 tests of one question (one indicator, one pair of families, every
-# pop x gen cell), first step alpha/m = 0.003125, power 0.8: A12 = 0.71 needs n = 53 (power at n = 30:
-# 0.43); n = 30 reaches power 0.8 from A12 = 0.78 (or 0.22) on. The report's design section states both.
-# Why not 53: the budget below. A significant result at n = 30 is as valid; a non-significant one
-# says less, and the report never reads it as "level" (TOST decides equivalence).
+# Seeds: 73 in every arm, what the power calculation asks for (puma_bench.report.power.seeds_for_power,
+# 4,000 simulated replicates per n): two-sided Wilcoxon rank-sum, Holm over the headline's declared family,
+# one family over every cell, pair and indicator it states: 2 pairs (realvalued and realvalued_line vs
+# sbx_pm) x 4 indicators (HV, IGD+, best IAE sum, best Chebyshev) x 22 cells (the 16 of the grid,
+# NSGA-III, AGE-MOEA, the 4 other suite robots) = m = 176; Holm's first step alpha/m = 0.05/176 =
+# 0.000284; power 0.8 at A12 = 0.71 needs n = 73 (simulated power 0.807; at n = 30 it is 0.31).
+# The report's design section recomputes both from the family it tested.
 #
-# Budget, measured on this 2-core machine on 2026-12-16 (a slower day than the README's speed table:
-# the kernel ran 2,533 simulations/s on one thread at N = 100, 3,376 on two): a 40-run probe of the
-# grid (tracking off, joblib, 2 workers) ran 1,770 simulations/s over the whole sweep, with about
-# 0.8 s per job outside the run (Hydra's job set-up, the results files with their fsync) and ~15-20 ms
-# of optimiser and indicator work per generation. Evaluations per run: pop_size x (n_gen + 1).
-#   grid     3 families x 30 seeds x sum(pop) x sum(n_gen + 1) = 90 x 120 x 124 = 1,339,200
-#   random   30 seeds x 14,880                                                 =   446,400
-#   manyobj  2 algorithms x 3 families x 30 x 1,056                            =   190,080
-#   suite    5 arms x 3 families x 30 x 1,056                                  =   475,200
-#   2,355,840 simulations, 1,440 + 480 + 180 + 360 = 2,460 runs: ~23 min of simulation and optimiser
-#   work and ~17 min of per-job cost on two workers, plus the validity check and the report.
-# The issue's example grid (pop 20-200 x n_gen 25-200, 140,230 evaluations per seed and family) and
-# 53 seeds would take about 7 hours here: this grid keeps 16 cells, their 8 x 8 spread of budgets
+# Budget, measured on this 2-core machine (AMD EPYC, AVX2; the kernel ~1,100 PUMA 560 evaluations/s per
+# thread, one evaluation = 2 plant variants): the same study at 30 seeds ran 2,460 runs and 2,355,840
+# evaluations in 30 min 20 s (runs ~24 min, report ~6.5 min). Evaluations per run: pop_size x (n_gen + 1).
+#   grid     3 families x 73 seeds x sum(pop) x sum(n_gen + 1) = 219 x 120 x 124 = 3,258,720
+#   random   73 seeds x 14,880                                                  = 1,086,240
+#   manyobj  2 algorithms x 3 families x 73 x 1,056                             =   462,528
+#   suite    4 robots x 3 families x 73 x 1,056 (the PUMA 560's cell is the grid's) = 925,056
+#   5,732,544 evaluations, 82 configurations x 73 = 5,986 runs: ~60 min of runs and ~15 min of report here.
+# The issue's example grid (pop 20-200 x n_gen 25-200, 140,230 evaluations per seed and family) at
+# 73 seeds would take about 10 hours here: this grid keeps 16 cells, their 8 x 8 spread of budgets
 # (72 to 4,160 evaluations) and the equal-budget diagonals, at the small budgets the paper's own run
 # (pop 2, 3 generations) sits below.
 defaults:
@@ -45,7 +42,7 @@ study:
   a12: 0.71          # the large effect the design must detect
   power: 0.8
   alpha: 0.05
-  tests: 16          # Holm family: one indicator x one pair of families x the 16 cells
+  tests: 176         # the headline's Holm family: 2 pairs x 4 indicators x 22 cells (above)
   margin: 0.06       # TOST equivalence margin on A12 (|A12 - 0.5| < 0.06 = negligible)
   report: reports/study.md
   validity: true     # run puma_bench.checks.validity's check for the report's first section
@@ -67,7 +64,7 @@ hydra:
       _target_: puma_bench.app.study.StudyOutputs
   sweeper:
     params:
-      seed: range(0,30)
+      seed: range(0,73)
     arms:
       grid:
         operators: realvalued,realvalued_line,sbx_pm
@@ -83,10 +80,10 @@ hydra:
         algorithm: random
         pop_size: 8,16,32,64
         n_gen: 8,16,32,64
-        seed: range(0,30)
+        seed: range(0,73)
       suite:
         operators: realvalued,realvalued_line,sbx_pm
         robot: ur5,ur10,panda,z1   # the PUMA 560's arm is the grid's 32 x 32 cell (the same jobs)
         pop_size: 32
         n_gen: 32
-        seed: range(0,30)
+        seed: range(0,73)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
@@ -33,6 +34,7 @@ from puma_bench.problem.problem import decode, evaluate, hv_reference, reference
 
 from .callbacks import report_question
 from .compose_cache import install
+from .study_clock import clock_line, simulated
 
 
 def _key(item: str) -> str:
@@ -144,8 +146,8 @@ def write_study_report(paths, out, cfg: Mapping[str, Any], question: Mapping[str
     cfg = check(cfg, STUDY, "study")
     study_question(question)   # before any work: the grid needs its baseline family
     validity, simulate = cfg["validity"], cfg["simulate"]
-    runs, _ = load_runs(paths)
-    problems = sorted({(r.robot, r.scenario) for r in runs})
+    loaded = load_runs(paths)      # read and verified once: the report is built from the same runs
+    problems = sorted({(r.robot, r.scenario) for r in loaded[0]})
     pre = []
     power = {"a12": cfg["a12"], "power": cfg["power"], "alpha": cfg["alpha"]}
     notes, summary = {}, []
@@ -174,7 +176,7 @@ def write_study_report(paths, out, cfg: Mapping[str, Any], question: Mapping[str
     return build_report(list(paths), out, compare=tuple(question["compare"]), baseline=question["baseline"],
                         simulate=simulate, preamble=preamble, appendix=appendix, power=power,
                         fixed_baselines=fixed, grid=True, problem_notes=notes,
-                        equivalence_margin=cfg["margin"], title="The study", command=command)
+                        equivalence_margin=cfg["margin"], title="The study", command=command, loaded=loaded)
 
 
 def study_question(question: Mapping[str, Any]) -> None:
@@ -192,12 +194,20 @@ class StudyOutputs(Callback):
     def __init__(self, *, compare, baseline) -> None:
         self.question = report_question(compare, baseline)
         study_question(self.question)
+        self._start = (time.time(), time.perf_counter())
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self._start = (time.time(), time.perf_counter())
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         sweep = Path(config.hydra.sweep.dir)
         block = OmegaConf.to_container(config.get("study") or {}, resolve=True)
         out = Path(block.get("report") or sweep / "report.md")
         print(f"report: {write_study_report([sweep], out, block, self.question)}")
+        # the wall up to here: the runs and the report; the kernel is timed after it, not inside it
+        wall = time.perf_counter() - self._start[1]
+        runs, counts = simulated(sweep, self._start[0])
+        print(clock_line(wall, runs, counts), flush=True)
 
 
 #: entry-point group of the app's Hydra plugins (pyproject.toml): classes of the ``hydra_plugins``

@@ -50,6 +50,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
                  preamble: str = "", fixed_baselines: dict | None = None, grid: bool = False,
                  equivalence_margin: float = 0.06, problem_notes: dict | None = None,
                  figure_workers: int | str = "auto", design: str = "", appendix: dict | None = None,
+                 loaded: tuple | None = None,
                  power: dict | None = None) -> Path:
     """Read every run below ``paths`` and write ``out`` (markdown: the answer first), its appendices
     ``<stem>_<section>.md`` (and ``<stem>_suite.md``, ``<stem>_commands.md``), ``<stem>_files/`` (PNGs),
@@ -108,7 +109,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     # figures drawn by worker processes (forked now) while the rest is analysed and written
     with fg.drawing(workers) as in_workers:
         t0 = time.perf_counter()
-        runs, skipped = load_runs(paths)
+        runs, skipped = loaded if loaded is not None else load_runs(paths)
         timings["loading"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         uncompared = an.grouping(runs, opts)   # config keys the runs vary beyond the compared factors
