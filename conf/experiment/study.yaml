@@ -38,6 +38,7 @@ defaults:
   - override /tracking: none
 experiment_name: study
 print_every: 0
+max_jobs: 6000       # the study's 5,986 jobs are meant (conf/config.yaml's guard of 1,000 is for a mistyped sweep)
 study:
   a12: 0.71          # the large effect the design must detect
   power: 0.8
