@@ -1,5 +1,5 @@
-"""Take the screenshots of docs/recording.md: a run's two tabs (docs/rerun_run.png, docs/rerun_sim.png) and a
-sweep's comparison view (docs/rerun_sweep.png).
+"""Take the screenshots of docs/recording.md: a run's recording and its best solution's (docs/rerun_run.png,
+docs/rerun_sim.png) and a sweep's comparison view (docs/rerun_sweep.png).
 
     .venv/bin/python docs/screenshot.py [--rrd experiments/.../run.rrd] [--sweep experiments/<exp>/<time>]
                                         [--shot-python PYTHON_WITH_SELENIUM]
@@ -11,8 +11,8 @@ recording (a copy holding only the layout wanted, see :func:`with_blueprint`) wi
 in headless Chromium driven by selenium (the test extra's; another python with ``--shot-python``) with all
 host names except 127.0.0.1 unresolvable (no network, the viewer's telemetry cannot leave), waits
 for the software rasteriser, and saves a PNG per layout: the recording's own blueprint (Progress
-tab) and a blueprint file (.rbl) that opens the Best solution tab on ``sim_time``; with ``--sweep``
-also the sweep's ``sweep.rrd`` itself, which opens on its comparison recording. It exits
+tab) and the run's best-solution recording (``run_best.rrd``) in its own layout, on ``sim_time``; with
+``--sweep`` also the sweep's ``sweep.rrd`` itself, which opens on its comparison recording. It exits
 with status 1, naming the files, when two shots come out (nearly) identical or blank: a blueprint
 that was ignored. Steps and requirements: docs/screenshot.md.
 """
@@ -201,23 +201,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--size", default="1600x1000", help="browser window, WxH")
     args = parser.parse_args(argv)
 
-    from puma_bench.tracking.rerun_tracker import make_blueprint
+    from puma_bench.tracking.rerun_blueprint import best_blueprint, make_blueprint
+    from puma_bench.tracking.rerun_setup import best_path
 
     work = Path(tempfile.mkdtemp(prefix="puma_bench_shot_"))
     try:
         rrd = args.rrd or demo_run(work / "demo_run")
         print(f"recording: {rrd}")
-        # the layouts of the current code, as blueprint files served with the recording (an older
-        # recording's own blueprint is overridden): tab 0 Progress, tab 1 Best solution on sim_time
+        # the layouts of the current code, sent into a copy of each recording (an older recording's own
+        # blueprint is overridden): the run's Progress tab on generation, its best solution on sim_time
         from rerun.chunk import RrdReader
 
+        best = best_path(rrd)
         static = {c.entity_path for c in RrdReader(rrd).stream().filter(is_static=True).to_chunks()}
         names = sorted((e.split("/")[2] for e in static if e.startswith("/objectives/")),
                        key=lambda s: (len(s), s))
-        n_joints = sum(1 for e in static if e.startswith("/sim/angle/"))
-        for tab, png in ((0, "rerun_run.png"), (1, "rerun_sim.png")):
-            copy = with_blueprint(rrd, make_blueprint(names, n_joints, names[:3], active_tab=tab),
-                                  work / f"tab{tab}.rrd")
+        n_joints = sum(1 for c in RrdReader(best).stream().filter(is_static=True).to_chunks()
+                       if c.entity_path.startswith("/sim/angle/"))
+        for src, layout, png in ((rrd, make_blueprint(names, n_joints, names[:3]), "rerun_run.png"),
+                                 (best, best_blueprint(n_joints), "rerun_sim.png")):
+            copy = with_blueprint(src, layout, work / f"shot_{png}.rrd")
             shoot(copy, args.out / png, args.shot_python, wait=args.wait, size=args.size)
         shots = [args.out / "rerun_run.png", args.out / "rerun_sim.png"]
         if args.sweep:

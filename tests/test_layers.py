@@ -85,7 +85,7 @@ DEFERRED = {
     "numpy._core._multiarray_umath": "numpy's dispatch table: core.cpu_target reads it only in describe() (pin() "
                                      "runs before numpy starts, so its module must not import it), "
                                      "core.disk_cache in a cache key",
-    "fcntl": "POSIX only: app.folders imports where fcntl is missing, its lock needs it",
+    "fcntl": "POSIX only: run.folder_lock imports where fcntl is missing, its lock needs it",
 }
 
 # Third-party libraries and the layers that own them (hydra_plugins may import Hydra too); pytest only in
@@ -114,8 +114,6 @@ BIG_MODULES = {
                                 "a split per group as robot_schema was",
     "puma_bench.dynamics.kernel": "one numba kernel: the block loop and its stages share compiled helpers "
                                   "(splitting the compiled module changes the cache)",
-    "puma_bench.checks.validity": "pending split, issue 27 item 3 (its NSGA-II runs on the back end's pymoo "
-                                  "problem)",
 }
 # functions over the budget (module, qualified name): why
 BIG_FUNCTIONS = {
@@ -127,7 +125,6 @@ BIG_FUNCTIONS = {
     ("puma_bench.report.suite_page", "suite_md"): "the suite's appendix page, in print order",
     ("puma_bench.report.markdown", "build_report"): "the report's files in the order they are written",
     ("puma_bench.report.synthetic", "write_run"): "pending split, issue 27 item 3",
-    ("puma_bench.checks.validity", "check_validity"): "pending split, issue 27 item 3",
 }
 
 

@@ -45,7 +45,8 @@ from .searchpath import register as _register_backend_configs
 _RANGE = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<a>-?\d+)\.\.(?P<b>-?\d+)$")
 _RANGEISH = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<value>-?\d*\.\.-?\d*)$")
 _NO_VALIDATION = {"--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc",
-                  "--version", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd"}
+                  "--version", "--config-path", "-cp", "--config-name", "-cn"}
+_CONFIG_DIR = {"--config-dir", "-cd"}   # validated and claimed as any call: the dir joins the search path
 _MULTIRUN = {"-m", "--multirun"}
 
 
@@ -322,6 +323,33 @@ _app = hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="
 _HELD = []   # the sweep folder's lock, held until the process exits
 
 
+def config_dir_overrides(args: list[str]) -> tuple[list[str], list[str]]:
+    """(args without ``--config-dir DIR`` / ``-cd DIR`` / ``--config-dir=DIR``, the override that puts DIR on
+    the validation's search path as Hydra puts it on the run's). The call is then validated and its folder
+    claimed as any other's: before, ``--config-dir`` switched both off (a user folder overwritten)."""
+    rest, dirs, i = [], [], 0
+    while i < len(args):
+        a = args[i]
+        flag, eq, value = a.partition("=")
+        if flag in _CONFIG_DIR and eq:
+            dirs.append(value)
+        elif a in _CONFIG_DIR and i + 1 < len(args):
+            dirs.append(args[i + 1])
+            i += 1
+        else:
+            rest.append(a)
+        i += 1
+    if not dirs:
+        return rest, []
+    paths = [f"file://{Path(d).absolute()}" for d in dirs]
+    given = [a for a in rest if a.startswith("hydra.searchpath=")]
+    if given:   # the call's own search path, with the dirs first
+        inner = given[-1].split("=", 1)[1].strip().removeprefix("[").removesuffix("]")
+        paths += [inner] if inner else []
+        rest = [a for a in rest if a not in given]
+    return rest, [f"hydra.searchpath=[{','.join(paths)}]"]
+
+
 def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     _register_backend_configs()  # installed back ends' conf/backend/<name>.yaml (docs/backend.md)
@@ -334,7 +362,8 @@ def main(argv: list[str] | None = None) -> None:
     try:
         inspect_only = bool(_NO_VALIDATION & set(args))
         args = rewrite_ranges(plain_group_choices(args), multirun=not inspect_only)
-        overrides = [a for a in args if not a.startswith("-") and (not inspect_only or "=" in a)]
+        plain, searchpath = config_dir_overrides(args)
+        overrides = [a for a in plain if not a.startswith("-") and (not inspect_only or "=" in a)] + searchpath
         check_sweeper(overrides)
         if inspect_only and is_sweep(overrides) and not _MULTIRUN & set(args):
             raise UsageError("a sweep (a,b or a..b) makes several configs, but --cfg / --info / --help show "
@@ -369,9 +398,17 @@ def main(argv: list[str] | None = None) -> None:
     register_sweeper()   # hydra/sweeper=puma_bench, the default (puma_bench.app.study)
     try:
         _app()
+    except KeyboardInterrupt:   # Ctrl-C: the job table of what finished (below), then one line, no traceback
+        interrupted = True
+    else:
+        interrupted = False
     finally:
         # a sweep that Hydra ended early (a job failed: no on_multirun_end) still ends with its job table
         print_pending_table()
+    if interrupted:
+        print("puma_bench: interrupted (Ctrl-C): finished jobs are kept; the same command resumes the rest",
+              file=sys.stderr)
+        raise SystemExit(130)
     if missing_outputs:   # every job ran, but the sweep's report or merge was not made (said above): not a success
         raise SystemExit(1)
 

@@ -49,6 +49,16 @@ def check_keys(cfg: Mapping[str, Any]) -> None:
     for key in cfg:
         if key not in known and key != "hydra":
             raise unknown_key_error(key, known, how=" (added with +)")
+    for group in ("algorithm", "backend"):   # an option's keys are its file's (a plugin's own file: its check)
+        value = cfg.get(group)
+        name = value.get("name") if isinstance(value, Mapping) else None
+        f = conf_dir() / group / f"{name}.yaml"
+        if not (isinstance(name, str) and f.is_file()):
+            continue
+        own = set(yaml.safe_load(f.read_text()) or {}) - {"defaults"}
+        for key in value:
+            if key not in own:
+                raise unknown_key_error(key, own, where=group, how=f" (added with +; {group}={name} has no such key)")
 
 
 def validate(cfg: Mapping[str, Any]) -> None:

@@ -33,12 +33,6 @@ class Deferred:
     index: int
 
 
-@dataclass
-class Outcome:
-    value: Any = None           # the job's return value (its final HV)
-    error: BaseException | None = None
-
-
 class Gathering:
     """The jobs prepared so far, each with its folder's lock, to be run together."""
 
@@ -49,8 +43,9 @@ class Gathering:
         self.jobs.append((job, lock))
         return Deferred(len(self.jobs) - 1)
 
-    def run(self) -> list[Outcome]:
-        """Run the gathered jobs in lockstep; every folder is released, whatever happens."""
+    def run(self) -> list[Member]:
+        """Run the gathered jobs in lockstep, one :class:`Member` each (its ``result``, the job's final HV, or
+        its ``error``), in the order they were added; every folder is released, whatever happens."""
         first: dict[str, dict] = {}
         members = []
         for job, lock in self.jobs:
@@ -62,7 +57,7 @@ class Gathering:
         finally:
             for _, lock in self.jobs:
                 lock.release()   # idempotent: each run released its own as it ended
-        return [Outcome(m.result, m.error) for m in members]
+        return members
 
 
 def _run(job, lock, evaluate) -> float:
@@ -73,7 +68,7 @@ def _run(job, lock, evaluate) -> float:
         lock.release()
 
 
-def settle(rets: list, outcomes: list[Outcome]) -> Any:
+def settle(rets: list, outcomes: list[Member]) -> Any:
     """The gathered jobs' Hydra ``JobReturn``s get their runs' outcomes (the value, or the error as Hydra keeps
     a failed job's); returns the exit code of a run that exited (e.g. the disk is full), else None."""
     code = None
@@ -86,7 +81,7 @@ def settle(rets: list, outcomes: list[Outcome]) -> Any:
             code = out.error.code
         if out.error is not None:
             ret.status = JobStatus.FAILED
-        ret.return_value = out.error if out.error is not None else out.value
+        ret.return_value = out.error if out.error is not None else out.result
     return code
 
 

@@ -112,6 +112,7 @@ def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], F
         if n > limit and not yes:
             raise ConfigError(f"the sweep has {n} jobs, more than max_jobs={limit}: add --yes to run it, "
                               f"or raise max_jobs")
+        check_subdir(str(OmegaConf.to_container(hydra_cfg.sweep, resolve=False).get("subdir") or ""), n)
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
     section = hydra_cfg.sweep if multirun else hydra_cfg.run
     raw = str(OmegaConf.to_container(section, resolve=False)["dir"])
@@ -119,17 +120,34 @@ def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], F
     extra: list[str] = []
     # the recording a run folder of ours may hold: tracking=none has no file, the rerun tracker's name then
     recording = str(cfg.tracking.get("file") or load_group("tracking", "rerun")["file"])
-    if "${now:" in raw:
-        # a time-stamped name: created exclusively; a call in the same second takes the next free name
-        folder = create_unique(folder)
-        extra.append(f"{key}={_quote(folder)}")
-    else:
-        check_target(folder, "sweep" if multirun else "run", key, recording)
-    if not multirun:
-        return extra, None
-    lock = FolderLock(folder, "sweep").acquire()
+    try:
+        if "${now:" in raw:
+            # a time-stamped name: created exclusively; a call in the same second takes the next free name
+            folder = create_unique(folder)
+            extra.append(f"{key}={_quote(folder)}")
+        else:
+            check_target(folder, "sweep" if multirun else "run", key, recording)
+        if not multirun:
+            return extra, None
+        lock = FolderLock(folder, "sweep").acquire()
+    except OSError as err:   # e.g. under /proc, a file on the way, no permission: one line, nothing written
+        raise FolderError(f"{key}={folder}: cannot make or write this folder ({err.strerror or err}); choose "
+                          "another") from None
     remove_stale_tmp(folder)
     return extra, lock
 
 
-__all__ = ["FolderError", "claim", "count_jobs", "check_launcher"]
+def check_subdir(subdir: str, n_jobs: int) -> None:
+    """ConfigError unless ``hydra.sweep.subdir`` keeps every job's folder inside the sweep folder (no ``..``,
+    not absolute) and, for more than one job, apart from the others (it names the job by
+    ``${hydra.job.num}`` or ``${hydra.job.override_dirname}``): two jobs in one folder would overwrite each
+    other, a folder outside the sweep could be the user's."""
+    if subdir.startswith("/") or ".." in Path(subdir).parts:
+        raise ConfigError(f"hydra.sweep.subdir must stay inside the sweep folder (no .. and not an absolute path), "
+                          f"got {subdir!r}")
+    if n_jobs > 1 and not any(k in subdir for k in ("${hydra.job.num}", "${hydra.job.override_dirname}")):
+        raise ConfigError(f"hydra.sweep.subdir must give each of the {n_jobs} jobs its own folder: put "
+                          f"${{hydra.job.num}} or ${{hydra.job.override_dirname}} in it, got {subdir!r}")
+
+
+__all__ = ["FolderError", "claim", "check_subdir", "count_jobs", "check_launcher"]

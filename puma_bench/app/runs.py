@@ -39,6 +39,7 @@ from typing import Any
 import pandas as pd  # results imports it anyway (the runs' tables)
 import yaml
 
+from puma_bench.core import flat
 from puma_bench.core.cores import in_threads
 from puma_bench.core.provenance import git_commit
 from puma_bench.run import results
@@ -77,14 +78,10 @@ def _from_config(cfg: dict | None) -> dict[str, Any]:
             "pop_size": cfg.get("pop_size"), "n_gen": cfg.get("n_gen"), "seed": cfg.get("seed")}
 
 
-def flatten(cfg: Any, prefix: str = "") -> dict[str, Any]:
-    """{dotted key: value} of a nested config; a list is one value (its JSON text), as a column cell."""
-    if not isinstance(cfg, dict):
-        return {prefix: json.dumps(cfg) if isinstance(cfg, list) else cfg}
-    out: dict[str, Any] = {}
-    for key, value in cfg.items():
-        out.update(flatten(value, f"{prefix}{key}." if isinstance(value, dict) and value else f"{prefix}{key}"))
-    return out if out or not prefix else {prefix.rstrip("."): None}
+def flatten(cfg: Any) -> dict[str, Any]:
+    """{dotted key: value} of a nested config (:func:`puma_bench.core.flat.flatten`); a list is one value,
+    its JSON text, as a column cell."""
+    return {k: json.dumps(v) if isinstance(v, list) else v for k, v in flat.flatten(cfg).items()}
 
 
 def _overrides(run_dir: Path) -> list[str]:
@@ -332,6 +329,22 @@ def _open_new(path):
     return open(path, "w", newline="")
 
 
+def check_export(path: str, flag: str) -> None:
+    """ValueError (one line) unless ``path`` may take the --csv / --json export: not a folder, not a results
+    file's name, not inside a run folder (the export would overwrite or sit among a run's files)."""
+    if path == "-":
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"--{flag} {path} is a folder; give a file path")
+    if p.name in {results.SUMMARY, results.ERROR, "multirun.yaml", *results.TABLES} or p.suffix in (".rrd",
+                                                                                                   ".parquet"):
+        raise ValueError(f"--{flag} {path}: {p.name} is the name of a run's results file; give another file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if (parent / ".hydra").is_dir() or (parent / results.SUMMARY).is_file():
+        raise ValueError(f"--{flag} {path} is inside the run folder {parent}; write the export elsewhere")
+
+
 def load(folder="experiments", *filters: str, sort: str | None = None, desc: bool = False):
     """The run table of every run folder at or below ``folder`` (a path or a list of them) as a
     ``pandas.DataFrame``: one row per run, every column of the listing (:func:`columns_of`: the fixed
@@ -420,6 +433,9 @@ def main(argv: list[str] | None = None) -> int:
     folders = [a for a in args.items if a not in filters_in] or ["experiments"]
     columns = [c for c in args.columns.split(",") if c] if args.columns else None
     try:
+        for flag in ("csv", "json"):   # before anything is read or written
+            if getattr(args, flag):
+                check_export(getattr(args, flag), flag)
         rows, varying = _query(folders, filters_in, args.sort.split(",") if args.sort else [], args.desc)
         if columns:
             check_keys(columns, rows, "--columns")

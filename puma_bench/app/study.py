@@ -276,9 +276,13 @@ def main(argv: list[str] | None = None) -> int:
     from puma_bench.report.loading import question_of
 
     notes: list[str] = []   # said once the report is written: an error stays the only line
+    study = OmegaConf.load(sweep / "multirun.yaml").get("study")
+    if study is None:
+        print(f"puma_bench.study: error: {sweep} is a sweep, not a study (its multirun.yaml has no study block); "
+              f"its report: python -m puma_bench.report {sweep}", file=sys.stderr)
+        return 2
     try:
-        block = check(OmegaConf.to_container(OmegaConf.load(sweep / "multirun.yaml").get("study") or {},
-                                             resolve=False), STUDY, f"{sweep}/multirun.yaml: study")
+        block = check(OmegaConf.to_container(study, resolve=False), STUDY, f"{sweep}/multirun.yaml: study")
         question = question_of(sweep, say=notes.append if a.baseline is None else None)
         if a.baseline is not None:
             question = {**question, "baseline": REPORT["baseline"](parse_levels(a.baseline, "--baseline"),

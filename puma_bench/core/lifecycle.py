@@ -21,8 +21,25 @@ _armed = False
 
 
 def mark_parent() -> None:
-    """Called once by the app's main process, before any worker exists."""
-    os.environ.setdefault(ENV, str(os.getpid()))
+    """Called once by the app's main process, before any worker exists. An inherited value is kept only when
+    it names a live ancestor of this process (the app run inside an app's worker dies with the outer app);
+    a stale or malformed one (a copied environment, a dead pid) is replaced, else every worker would exit."""
+    inherited = os.environ.get(ENV, "")
+    if not (inherited.isdigit() and int(inherited) in _ancestors()):
+        os.environ[ENV] = str(os.getpid())
+
+
+def _ancestors() -> set[int]:
+    """The pids above this process (Linux /proc; empty elsewhere: an inherited value is then replaced)."""
+    out, pid = set(), os.getppid()
+    while pid > 1 and pid not in out:
+        out.add(pid)
+        try:
+            with open(f"/proc/{pid}/stat") as fh:
+                pid = int(fh.read().rsplit(")", 1)[1].split()[1])   # the field after the state: ppid
+        except (OSError, ValueError, IndexError):
+            break
+    return out
 
 
 def _parent_gone(pid: int) -> bool:

@@ -135,14 +135,20 @@ class Flag(Rule):
 @dataclass(frozen=True)
 class Text(Rule):
     """A non-empty string; ``name=True``: one file or folder name (no separator, not . or .., no
-    surrounding blanks), so that what it names stays inside its folder."""
+    surrounding blanks), so that what it names stays inside its folder; ``suffix``: a file name ending in it
+    (a recording may then never take a results file's name)."""
     name: bool = False
+    suffix: str = ""
 
     def text(self) -> str:
+        if self.suffix:
+            return f"one file name ending in {self.suffix} (no / or .., no surrounding blanks)"
         return "one file or folder name (no / or .., no surrounding blanks)" if self.name else "a non-empty string"
 
     def ok(self, v) -> bool:
         if not isinstance(v, str) or v.strip() == "":
+            return False
+        if self.suffix and not (v.endswith(self.suffix) and len(v) > len(self.suffix)):
             return False
         return not self.name or (v == v.strip() and v not in (".", "..") and "/" not in v and "\\" not in v
                                  and PurePath(v).name == v)
@@ -474,7 +480,7 @@ TRACKING = Tagged("name", {
     "none": {"enabled": Flag()},
     "rerun": {
         "enabled": Flag(),
-        "file": Text(name=True),
+        "file": Text(name=True, suffix=".rrd"),   # never a results file's name (summary.json, *.parquet)
         "population_every": Int(1),
         "scatter_objectives": Ints(3, 1),        # 1-based; checked against n_obj where it is known
         "full_recordings": Either((Null("every run full"), Int(0))),

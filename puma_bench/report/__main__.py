@@ -10,6 +10,8 @@ from pathlib import Path
 from puma_bench.core.settings import REPORT, ConfigError, parse_levels
 
 from .loading import find_run_dirs, question_of
+from .manifest import ReportOutputError
+from .manifest import check as check_output
 from .markdown import build_report
 from .pooling import PoolingError
 
@@ -62,6 +64,11 @@ def main(argv=None) -> int:
               f"{', '.join(map(str, a.paths))}", file=sys.stderr)
         return 2
     if a.out is not None:
+        try:   # a path the report may write: a .md, no file of the user's under its names (report.manifest)
+            check_output(a.out)
+        except ReportOutputError as err:
+            print(f"puma_bench.report: error: {err}", file=sys.stderr)
+            return 2
         anc = next((q for q in [a.out.absolute(), *a.out.absolute().parents] if q.exists()), None)
         if anc is not None and (
             anc == a.out.absolute() and anc.is_dir() or anc != a.out.absolute() and not anc.is_dir()
@@ -76,7 +83,7 @@ def main(argv=None) -> int:
                            hv_scale=a.hv_scale, hv_method=a.hv_method,
                            exact_max=a.exact_max, mc_samples=a.mc_samples, mc_seed=a.mc_seed,
                            simulate=not a.no_simulate, min_runs=a.min_runs, command=command)
-    except PoolingError as err:   # raised before the report writes anything
+    except (PoolingError, ReportOutputError) as err:   # raised before the report writes anything
         print(f"puma_bench.report: error: {err}", file=sys.stderr)
         return 2
     for n in notes:

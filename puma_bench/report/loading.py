@@ -238,11 +238,13 @@ def load_runs(paths) -> tuple[list[Run], list[Skipped]]:
             continue
         # the same config digest (seed included) is the same run, bit for bit: counted twice it would be a
         # pseudo-replicate and shrink every p-value (two arms of a study can list one job under two names)
-        key = r.summary.get("config_digest")
-        if isinstance(key, str) and key in first:
+        # ... and the same bits: a digest copied into another run's summary does not make it a duplicate
+        digest, files = r.summary.get("config_digest"), r.summary.get("files") or {}
+        key = (digest, str((files.get("archive.parquet") or {}).get("sha256"))) if isinstance(digest, str) else None
+        if key is not None and key in first:
             skipped.append(Skipped(d, f"duplicate of {first[key]} (the same config and seed): counted once", None))
             continue
-        if isinstance(key, str):
+        if key is not None:
             first[key] = d
         runs.append(r)
     return runs, skipped

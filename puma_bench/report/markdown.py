@@ -17,8 +17,8 @@ from . import comparisons as cp
 from . import figures as fg
 from . import grid as gr
 from . import headline as hl
+from . import manifest, suite
 from . import statistics as st
-from . import suite
 from .answer import (
     baseline_points,
     baseline_sentences,
@@ -79,9 +79,8 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     commit = git_commit(mark_dirty=True)
     paths = [Path(p) for p in (paths if isinstance(paths, (list, tuple)) else [paths])]
     out = Path(out) if out is not None else paths[0] / "report.md"
-    if out.suffix != ".md":
-        out = out.with_suffix(".md")
-    files_dir = out.parent / f"{out.stem}_files"
+    manifest.check(out)   # before anything is read or written: never a file the report did not make
+    files_dir = manifest.files_dir(out)
     rel = files_dir.name
     opts = an.Options(compare=tuple(compare), hv_scale=hv_scale, hv_method=hv_method, exact_max=exact_max,
                       mc_samples=mc_samples, mc_seed=mc_seed, simulate=simulate, min_runs=min_runs)
@@ -124,9 +123,11 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
         timings["indicators and statistics"] = time.perf_counter() - t0
         # only now, after the runs passed every check (e.g. the pooling rule), is anything written
         out.parent.mkdir(parents=True, exist_ok=True)
-        files_dir.mkdir(parents=True, exist_ok=True)
-        for old in files_dir.glob("*.png"):
-            old.unlink()
+        names = [out.name] + [out.stem + s for s in (".csv", "_tests.csv", "_random_tests.csv", "_baselines.csv",
+                                                     "_commands.md", "_suite.md")]
+        names += [f"{out.stem}_{file_slug(k)}.md" for k in (appendix or {})]
+        names += [f"{out.stem}_{sec.slug}.md" for sec in sections]
+        prev = manifest.claim(out, names)   # the manifest first: a report killed half-way owns what it wrote
 
         heat = []
         for (prob, backend, algo, a, b), g in gr.grid_blocks(tests):
@@ -240,4 +241,8 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     F = [f"Report time: {total:.1f} s (" + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + ").\n"]
     F += footer(sections, runs, command, opts, commit)
     out.write_text("\n".join(H + [""] + F) + "\n")
+    written = [out.name, csv.name, tests_csv.name] + [n for n, _ in appendices]
+    written += ([] if rtests.empty else [out.stem + "_random_tests.csv"]) + ([] if shares.empty else
+                                                                            [out.stem + "_baselines.csv"])
+    manifest.finish(out, prev, written)
     return out

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import yaml
 
+from puma_bench.core import flat
+
 IGNORED_PREFIXES = ("seed", "tracking", "print_every", "output_root", "num_threads", "experiment_name", "study",
                     "hydra")
 FACTOR_PREFIXES = {"operators": "operators", "algorithm": "algorithm", "backend": "backend", "pop_size": "pop_size",
@@ -54,16 +56,7 @@ def run_values(path: Path) -> dict:
         d = yaml.load(f.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except (OSError, yaml.YAMLError):
         return {}
-    out: dict = {}
-
-    def walk(x, prefix):
-        if isinstance(x, dict):
-            for k, v in x.items():
-                walk(v, f"{prefix}{k}.")
-        else:
-            out[prefix[:-1]] = x
-    walk(d if isinstance(d, dict) else {}, "")
-    return out
+    return flat.flatten(d) if isinstance(d, dict) else {}
 
 
 def varied_keys(runs, factors) -> list[str]:

@@ -26,8 +26,8 @@ from puma_bench.core import schema
 from puma_bench.core.schema import ERROR, SUMMARY, TABLES
 
 __all__ = ["ERROR", "SUMMARY", "TABLES", "write_table", "write_run", "write_json", "read_table", "read_summary",
-           "read_json", "config_digest", "clear_partial", "tmp_path", "file_record", "run_status", "verify_files",
-           "remove_stale_tmp", "TMP_SUFFIX", "find_runs", "read_run_config"]
+           "read_json", "write_bytes", "config_digest", "clear_partial", "tmp_path", "file_record", "run_status",
+           "verify_files", "remove_stale_tmp", "TMP_SUFFIX", "find_runs", "read_run_config"]
 
 #: every temporary file the suite writes ends so; nothing a user keeps is named like this
 TMP_SUFFIX = ".puma_bench.tmp"
@@ -166,6 +166,11 @@ def _check_summary(summary: dict[str, Any]) -> None:
         if missing:
             raise ValueError(f"{SUMMARY}: missing keys {missing}")
     json.dumps(summary, allow_nan=False)  # fail before writing anything if a value is not finite
+
+
+def write_bytes(data: bytes, path: Path) -> Path:
+    """``data`` to ``path``, atomically and fsynced (a full disk raises here, OSError ENOSPC, and leaves no file)."""
+    return _atomic(Path(path), lambda tmp: Path(tmp).write_bytes(data))
 
 
 def write_json(data: dict[str, Any], path: Path) -> Path:
@@ -322,7 +327,9 @@ def _verify(run_dir: Path) -> tuple[str, str, dict | None]:
             return "incomplete", f"no {SUMMARY} (running, killed or not a run)", None
         return "incomplete", f"{SUMMARY} status is {summary.get('status')!r}" if isinstance(summary, dict) \
             else f"{SUMMARY} is not an object", None
-    mismatch = verify_files(run_dir, summary)
+    if "files" not in summary:   # without its checksums nothing in the folder could be verified
+        return "corrupt", f"{SUMMARY} lists no files (their sizes and SHA-256): the run cannot be verified", None
+    mismatch = verify_files(run_dir, summary) or _labels_differ(run_dir, summary)
     if mismatch:
         return "corrupt", mismatch, None
     n_obj = summary.get("n_obj")
@@ -342,6 +349,29 @@ def _verify(run_dir: Path) -> tuple[str, str, dict | None]:
                 None,
             )
     return "complete", "", summary
+
+
+#: summary labels and where the run's own config (.hydra/config.yaml) holds them
+_LABELS = (("seed", ("seed",)), ("pop_size", ("pop_size",)), ("n_gen", ("n_gen",)), ("evaluator", ("evaluator",)),
+           ("operators", ("operators", "name")), ("algorithm", ("algorithm", "name")), ("backend", ("backend", "name")))
+
+
+def _labels_differ(run_dir: Path, summary: dict[str, Any]) -> str | None:
+    """The first label of the summary (seed, operators, ...) that its run's .hydra/config.yaml contradicts, in
+    words; None if they agree or the run has no such config (a recorded run of an optimiser outside the suite).
+    The labels group runs in the listings and the report: an edited one would relabel a run."""
+    cfg = read_run_config(run_dir)
+    if cfg is None:
+        return None
+    for label, path in _LABELS:
+        v: Any = cfg
+        for k in path:
+            v = v.get(k) if isinstance(v, dict) else None
+        if v is None or label not in summary or (isinstance(v, str) and "${" in v):
+            continue
+        if str(v) != str(summary[label]):
+            return f"{SUMMARY} says {label}={summary[label]!r}, the run's .hydra/config.yaml {v!r}"
+    return None
 
 
 def clear_partial(run_dir: Path) -> None:

@@ -143,12 +143,21 @@ def execute(cfg: Mapping[str, Any], run_dir: Path, *, trackers: list[Tracker] = 
               "operators": meta.operators, "backend": backend.name, "evaluator": cfg["evaluator"],
               "pop_size": spec.pop_size, "n_gen": spec.n_gen, "tracking_time": tracking_time, "command": command,
               **(extra or {})}
-    recordings = tuple(Path(tr.path).name for tr in trackers if getattr(tr, "path", None) is not None)
+    recordings = tuple(Path(p).name for tr in trackers for p in _recordings(tr))
     summary = write_run(run_dir, scenario, robot, res, observer, fields, recordings)
     for tr in trackers:   # the optional hook (tracking.base): the run folder is complete
         if callable(getattr(tr, "run_written", None)):
             tr.run_written(run_dir, summary)
     return summary
+
+
+def _recordings(tracker) -> tuple:
+    """The files a tracker wrote in the run folder: its ``recordings`` (several), else its ``path`` (one)."""
+    paths = getattr(tracker, "recordings", None)
+    if paths is None:
+        path = getattr(tracker, "path", None)
+        paths = () if path is None else (path,)
+    return tuple(paths)
 
 
 def write_run(run_dir: Path, scenario: Scenario, robot: str, res: RunResult, observer: RunObserver,

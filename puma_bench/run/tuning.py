@@ -36,6 +36,8 @@ from puma_bench.model.scenario import Scenario, load_scenario
 from puma_bench.optimise.backends.base import BatchProblem, Generation, RunResult, TimedEvaluation
 from puma_bench.problem.problem import batch_problem, encode, hv_reference
 
+from .folder_lock import LOCK, FolderError, FolderLock
+
 
 def _names(n_joints: int) -> tuple[list[str], list[str]]:
     """The results schema's gain and objective column names."""
@@ -144,6 +146,30 @@ def tuning_problem(robot: str = "puma560", scenario: str = "realistic", *, evalu
     )
 
 
+def own_run_folder(run_dir: Path) -> None:
+    """FolderError unless ``run_dir`` is absent, empty, or a run folder of the suite's own (only its file
+    names, and a summary.json / error.json in its format): a recorder never clears a folder of the user's."""
+    from . import results
+
+    if not run_dir.exists():
+        return
+    if not run_dir.is_dir():
+        raise FolderError(f"{run_dir} is a file, not a folder; give the recorder a new or empty folder")
+    names = {p.name for p in run_dir.iterdir() if not p.name.endswith(results.TMP_SUFFIX)} - {LOCK}
+    foreign = sorted(names - {*results.TABLES, results.SUMMARY, results.ERROR})
+    for name, keys in ((results.SUMMARY, {"status", "files", "n_evals"}), (results.ERROR, {"type", "message"})):
+        if name in names:
+            try:
+                data = results.read_json(run_dir / name)
+            except (OSError, ValueError):
+                data = None
+            if not (isinstance(data, dict) and keys <= set(data)):
+                foreign.append(name)
+    if foreign:
+        raise FolderError(f"{run_dir} is not empty and not a recorded run (holds {', '.join(foreign[:5])}); give "
+                          "the recorder a new or empty folder")
+
+
 class RunRecorder:
     """Records a run of an optimiser outside the suite into ``run_dir``, in the app's format.
 
@@ -163,6 +189,8 @@ class RunRecorder:
         self.problem, self.run_dir = problem, Path(run_dir)
         self.fields = {"algorithm": str(algorithm), "seed": int(seed), "experiment": str(experiment),
                        "operators": str(operators), "backend": str(backend), "evaluator": problem.evaluator}
+        own_run_folder(self.run_dir)   # before anything is written: never a folder or file of the user's
+        self._lock = FolderLock(self.run_dir, "recorder").acquire()   # one writer at a time, until finish()
         results.clear_partial(self.run_dir)
         mc = yaml.safe_load((conf_dir() / "config.yaml").read_text())["archive_mc_samples"]   # the app's default
         # the archive's Monte Carlo points from their own stream, as in the app
@@ -200,15 +228,26 @@ class RunRecorder:
         self._index += 1
 
     def finish(self, command: str = "") -> dict[str, Any]:
-        """Write the run's files (summary.json last) and return the summary."""
-        from puma_bench.indicators.pareto import nondominated_mask
-
-        from .run import write_run
+        """Write the run's files (summary.json last), release the folder and return the summary."""
 
         if self._last is None:
             raise ValueError("finish(): no generation was reported (call generation() at least once)")
         if self._new:
             raise ValueError("finish(): evaluations after the last generation() would be missing from the archive")
+        try:
+            return self._write(command)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Release the folder (finish() does; a recorder left unfinished holds it until its process ends)."""
+        self._lock.release()
+
+    def _write(self, command: str) -> dict[str, Any]:
+        from puma_bench.indicators.pareto import nondominated_mask
+
+        from .run import write_run
+
         X, F, D = self._last
         res = RunResult(X=self.problem.decode(X), F=F, diverged=D, nondominated=nondominated_mask(F),
                         n_evals=self._timed.n_evals, wall_time=time.perf_counter() - self._start,

@@ -30,7 +30,7 @@ import yaml
 
 from .base import RunMeta
 from .rerun_draw import joint_color
-from .rerun_setup import SWEEP_APPLICATION_ID, recording_name_for
+from .rerun_setup import SWEEP_APPLICATION_ID, best_of, recording_name_for
 
 #: (entity name, view title, the legend's corner: where the curves seldom go) of the compared measures
 MEASURES = (("archive_hv", "archive HV (normalised)", "RightBottom"),
@@ -184,14 +184,14 @@ def _send_best_run(st, runs: list[Path], labels: list[tuple[str, float | None]])
     order = sorted((i for i, (_, hv) in enumerate(labels) if hv is not None), key=lambda i: -labels[i][1])
     best, chunks = 0, []
     for i in order + [i for i in range(len(runs)) if i not in order]:
-        chunks = RrdReader(runs[i]).stream().filter(content=["/robot/**", "/sim/**"]).to_chunks()
+        sim = best_of(runs[i])      # the run's best-solution recording (tracking.rerun_simulation)
+        chunks = RrdReader(sim[0]).stream().filter(content=["/robot/**", "/sim/**"]).to_chunks() if sim else []
         if chunks:
             best = i
             break
     for chunk in chunks:
         st.send_chunks(chunk.with_entity_path("/best_run" + chunk.entity_path))
-    n_joints = len({c.entity_path for c in RrdReader(runs[best]).stream().filter(content="/sim/angle/**")
-                    .to_chunks()})
+    n_joints = len({c.entity_path for c in chunks if c.entity_path.startswith("/sim/angle/")})
     return best, n_joints
 
 

@@ -1,8 +1,9 @@
 """Merge the rerun recordings of a sweep into one file: ``python -m puma_bench.tracking.merge <sweep_dir>``.
 
 Every ``run.rrd`` under the sweep folder stays its own recording (its own recording id, name and
-blueprint; application id ``puma_bench_run``, light ones ``puma_bench_run_light``), so the viewer lists
-the runs side by side. Last comes one more recording, the sweep's **comparison**
+blueprint; application id ``puma_bench_run``, light ones ``puma_bench_run_light``), followed by its best
+solution's ``run_best.rrd`` (``puma_bench_best``, on ``sim_time``) where the run has one, so the viewer
+lists the runs side by side. Last comes one more recording, the sweep's **comparison**
 (:mod:`.comparison`, application id ``puma_bench_sweep``, so that its layout is its own), which is
 the one the viewer opens on: it selects each recording as it arrives.
 The files are joined by the rerun CLI shipped with the SDK (``rerun rrd filter`` with no filter: it
@@ -21,9 +22,9 @@ import sys
 from pathlib import Path
 
 from .comparison import write_comparison
-from .rerun_setup import DEFAULTS, disable_analytics, verify_recording
+from .rerun_setup import DEFAULTS, best_of, disable_analytics, verify_recording
 
-__all__ = ["find_runs", "merge_sweep", "recording_ids", "rerun_cli", "write_comparison"]
+__all__ = ["best_of", "find_runs", "merge_sweep", "recording_ids", "rerun_cli", "write_comparison"]
 
 
 def rerun_cli() -> Path:
@@ -83,7 +84,8 @@ def merge_sweep(sweep_dir: Path | str, out: Path | str | None = None, *, name: s
                 bad.append(f"{run.parent.name}: {name}: {' '.join(str(exc).split())[:200]}")
     if bad:
         raise RuntimeError(f"corrupt run(s), not merged (re-run the sweep to recompute them): {'; '.join(bad)}")
-    expected = {rid for run in runs for rid in recording_ids(run)}
+    files = [f for run in runs for f in (run, *best_of(run))]   # each run, then its best solution
+    expected = {rid for f in files for rid in recording_ids(f)}
     out.parent.mkdir(parents=True, exist_ok=True)
     results.remove_stale_tmp(out.parent)   # a killed merge's leftovers (dead pid, our pattern only)
     tmp = results.tmp_path(out)
@@ -94,7 +96,7 @@ def merge_sweep(sweep_dir: Path | str, out: Path | str | None = None, *, name: s
         proc = subprocess.run(
             # the comparison last: the viewer selects each recording as it arrives, so the last one is
             # what a sweep.rrd opens on (tests/tracking/test_browser.py sees it in the web viewer)
-            [str(rerun_cli()), "rrd", "filter", *map(str, runs), str(comparison), "-o", str(tmp)],
+            [str(rerun_cli()), "rrd", "filter", *map(str, files), str(comparison), "-o", str(tmp)],
             capture_output=True, text=True,
         )
         if proc.returncode != 0:

@@ -43,6 +43,7 @@ from typing import Any
 
 import yaml
 
+from puma_bench.core import flat
 from puma_bench.core.paths import load_group, to_plain
 from puma_bench.core.settings import TRACKING, ConfigError
 
@@ -120,16 +121,15 @@ def store_lock(uri: str):
         os.close(fd)   # releases the lock
 
 
-def flatten(cfg: Any, prefix: str = "") -> dict[str, str]:
-    """A nested config as MLflow params: ``{"operators.mutation.range": "0.05", ...}``; lists, booleans
-    and null as JSON (``[1, 2]``, ``true``, ``null``), values cut at MLflow's 6,000 characters."""
-    if isinstance(cfg, Mapping):
-        out: dict[str, str] = {}
-        for k, v in cfg.items():
-            out.update(flatten(v, f"{prefix}.{k}" if prefix else str(k)))
-        return out
-    text = cfg if isinstance(cfg, str) else json.dumps(cfg) if isinstance(cfg, (list, bool, type(None))) else str(cfg)
-    return {prefix: text if len(text) <= _PARAM_MAX else text[: _PARAM_MAX - 3] + "..."}
+def flatten(cfg: Any) -> dict[str, str]:
+    """A nested config as MLflow params (:func:`puma_bench.core.flat.flatten`): ``{"operators.mutation.range":
+    "0.05", ...}``; lists, booleans and null as JSON (``[1, 2]``, ``true``, ``null``), values cut at MLflow's
+    6,000 characters."""
+    out = {}
+    for key, v in flat.flatten(cfg).items():
+        text = v if isinstance(v, str) else json.dumps(v) if isinstance(v, (list, bool, type(None))) else str(v)
+        out[key] = text if len(text) <= _PARAM_MAX else text[: _PARAM_MAX - 3] + "..."
+    return out
 
 
 def run_params(meta: RunMeta) -> dict[str, str]:

@@ -1,5 +1,6 @@
-"""The layouts (blueprints) a run's recording opens in: :func:`make_blueprint` for a full recording,
-:func:`light_blueprint` for a light, progress-only one."""
+"""The layouts (blueprints) a run's recordings open in: :func:`make_blueprint` for a full recording,
+:func:`light_blueprint` for a light, progress-only one, :func:`best_blueprint` for the best solution's
+recording (its own: it opens on the ``sim_time`` timeline, the run's on ``generation``)."""
 
 from __future__ import annotations
 
@@ -22,10 +23,10 @@ def light_blueprint():
         rrb.BlueprintPanel(state="expanded"), rrb.SelectionPanel(state="collapsed"))
 
 
-def make_blueprint(objective_names: list[str], n_joints: int, scatter_names: list[str], *, active_tab: int = 0):
-    """The layout a run's recording opens in. Tabs: 0 Progress (HV, counts, population scatter,
-    best compromise bars, per-objective min/median), 1 Best solution (3D robot + joint angle /
-    velocity / torque grids, error and IAE), 2 Config (summary and resolved config)."""
+def make_blueprint(objective_names: list[str], n_joints: int, scatter_names: list[str]):
+    """The layout a run's recording opens in, on the ``generation`` timeline. Tabs: Progress (HV, counts,
+    population scatter, best compromise bars, per-objective min/median), Config (summary and resolved
+    config). The best solution is in its own recording (:func:`best_blueprint`)."""
     import rerun.blueprint as rrb
 
     n = n_joints
@@ -63,6 +64,26 @@ def make_blueprint(objective_names: list[str], n_joints: int, scatter_names: lis
         row_shares=[2, 1],
         name="Progress",
     )
+    config = rrb.Horizontal(
+        rrb.TextDocumentView(name="Summary", origin="/run/summary"),
+        rrb.TextDocumentView(name="Config", origin="/run/config"),
+        name="Config",
+    )
+    return rrb.Blueprint(
+        rrb.Tabs(progress, config),
+        rrb.TimePanel(timeline="generation", state="collapsed"),
+        # the left panel lists the recordings: in a merged sweep it is how one goes from run to run
+        rrb.BlueprintPanel(state="expanded"),
+        rrb.SelectionPanel(state="collapsed"),
+    )
+
+
+def best_blueprint(n_joints: int):
+    """The layout of a run's best-solution recording, on the ``sim_time`` timeline. Tabs: Best solution
+    (3D robot + joint angle / velocity / torque grids, error and IAE), Summary."""
+    import rerun.blueprint as rrb
+
+    n = n_joints
     sim_plots = rrb.Tabs(
         rrb.Grid(*[rrb.TimeSeriesView(name=f"q{j + 1}, rad", origin=f"/sim/angle/joint{j + 1}")
                    for j in range(n)], grid_columns=3, name="Joint angles"),
@@ -88,16 +109,10 @@ def make_blueprint(objective_names: list[str], n_joints: int, scatter_names: lis
         column_shares=[1, 1.6],
         name="Best solution",
     )
-    config = rrb.Horizontal(
-        rrb.TextDocumentView(name="Summary", origin="/run/summary"),
-        rrb.TextDocumentView(name="Config", origin="/run/config"),
-        name="Config",
-    )
+    summary = rrb.TextDocumentView(name="Summary", origin="/run/summary")
     return rrb.Blueprint(
-        rrb.Tabs(progress, simulation, config, active_tab=active_tab),
-        rrb.TimePanel(timeline="generation" if active_tab == 0 else "sim_time", state="collapsed"),
-        # the left panel lists the recordings: in a merged sweep it is how one goes from run to run
+        rrb.Tabs(simulation, summary),
+        rrb.TimePanel(timeline="sim_time", state="expanded"),   # the animation's play button, on open
         rrb.BlueprintPanel(state="expanded"),
         rrb.SelectionPanel(state="collapsed"),
     )
-

@@ -26,6 +26,14 @@ from .base import RunMeta
 APPLICATION_ID = "puma_bench_run"              # a run's full recording (tracking.rerun_tracker)
 LIGHT_APPLICATION_ID = "puma_bench_run_light"  # a run's light, progress-only recording
 SWEEP_APPLICATION_ID = "puma_bench_sweep"      # a sweep's comparison (tracking.merge)
+# A run's best solution (tracking.rerun_best): its own recording, because a view cannot choose its own
+# timeline (rerun issue 6828) and the time panel is one per recording: the run opens on ``generation``,
+# the best solution on ``sim_time``, each drawn on open
+BEST_APPLICATION_ID = "puma_bench_best"
+# A flush waits for the file writer; one that died (a full disk) never answers, and rerun only logs its
+# error: past this wait the flush raises and the file's verification says why. A healthy flush of a
+# run's recording (1-3 MB) takes milliseconds.
+FLUSH_TIMEOUT_S = 30.0
 _ID_NAMESPACE = uuid.UUID("5f0c2a55-6d1e-4c8e-9a5b-2b1e6f3d9c01")  # fixed: recording ids are reproducible
 
 #: the settings and their defaults: conf/tracking/rerun.yaml (documented there; not repeated in code;
@@ -102,6 +110,19 @@ def check_settings(settings: Mapping | None, n_obj: int | None = None) -> dict[s
     return out
 
 
+def close_stream(st) -> Exception | None:
+    """Flush ``st`` (at most :data:`FLUSH_TIMEOUT_S`), then disconnect it, which finalises its file (footer)
+    and closes it. Returns the error of a failed flush (a failed write surfaces as "File-writer thread shut
+    down prematurely", or as the timeout) for the file's verification to explain; the disconnect is then
+    not attempted (on a dead file writer it waits for ever)."""
+    try:
+        st.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        st.disconnect()
+    except Exception as exc:  # noqa: BLE001 - the verification of the file says what went wrong
+        return exc
+    return None
+
+
 def verify_recording(path: Path | str, recording_id: str | None = None) -> None:
     """Raise unless ``path`` is a complete .rrd (read to its end without a warning) holding
     ``recording_id``: OSError ENOSPC when the file system is full (the rerun sink only logs its write
@@ -133,6 +154,31 @@ def verify_recording(path: Path | str, recording_id: str | None = None) -> None:
 def recording_id_for(run_dir: Path | str, seed: int) -> str:
     """The recording id of a run: a UUID derived from the resolved run folder and the seed."""
     return str(uuid.uuid5(_ID_NAMESPACE, f"{Path(run_dir).resolve()}|{int(seed)}"))
+
+
+def best_path(path: Path | str) -> Path:
+    """The best solution's recording next to a run's: ``run.rrd`` -> ``run_best.rrd``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}_best{path.suffix}")
+
+
+def best_of(run: Path) -> tuple[Path, ...]:
+    """The best solution's recording of the run recorded in ``run`` (``run_best.rrd``), if the run's
+    summary.json lists it among its files (a stale one from an earlier attempt is not the run's; whether
+    the files match their checksums is the caller's check, ``results.run_status``)."""
+    from puma_bench.run import results  # deferred: pandas and pyarrow (tests/test_layers.py)
+
+    best = best_path(run)
+    try:
+        files = results.read_json(Path(run).parent / results.SUMMARY).get("files") or {}
+    except (OSError, ValueError, AttributeError):
+        return ()
+    return (best,) if best.name in files and best.is_file() else ()
+
+
+def best_recording_id(recording_id: str) -> str:
+    """The best solution's recording id: the run's, marked (the two are told apart, and paired)."""
+    return f"{recording_id}-best"
 
 
 def recording_name_for(meta: RunMeta) -> str:

@@ -1,11 +1,74 @@
-"""The best solution in a run's recording: the best compromise simulated once more on the run's scenario
-(the closed loop's curves and the robot in 3D), written by ``RerunTracker.finish``."""
+"""The best solution's recording: the best compromise simulated once more on the run's scenario (the closed
+loop's curves and the robot in 3D), written by ``RerunTracker.finish`` into ``run_best.rrd`` next to the
+run's ``run.rrd`` (:func:`write_best`): its own recording, application id ``puma_bench_best``, on the
+``sim_time`` timeline (s), which it opens on."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from pathlib import Path
+
 import numpy as np
 
-from .rerun_draw import DESIRED, chain_geometry, duration_column, quaternions_xyzw
+from .rerun_blueprint import best_blueprint
+from .rerun_draw import ACTUAL, DESIRED, chain_geometry, duration_column, joint_color, quaternions_xyzw
+from .rerun_setup import BEST_APPLICATION_ID, verify_recording
+
+
+def write_best(path: Path, recording_id: str, name: str, settings: Mapping, sim, scenario, summary: str) -> Path:
+    """Write the best solution's recording to ``path``: the simulation, the robot (``robot_3d``), the run's
+    summary (markdown) and :func:`best_blueprint`. It is encoded in memory (0.5-1.5 MB) and written by
+    ``results.write_bytes`` (a temporary name, fsync, rename: ``path`` is absent or complete; a full disk
+    raises there, where rerun's own file sink would only log it and hang its flush), then read back. It
+    is not streamed to a live viewer (``tracking.live`` shows the run's progress)."""
+    import rerun as rr
+
+    from puma_bench.run.results import write_bytes
+
+    st = rr.RecordingStream(BEST_APPLICATION_ID, recording_id=recording_id, send_properties=True)
+    out = st.binary_stream()
+    st.set_log_tick_enabled(False)   # only sim_time
+    st.set_log_time_enabled(False)
+    st.send_recording_name(f"{name} / best compromise")
+    n = int(np.asarray(sim.q).shape[2])
+    log_styles(st, n)
+    st.log("run/summary", rr.TextDocument(summary, media_type=rr.MediaType.MARKDOWN), static=True)
+    log_simulation(st, sim, scenario)
+    if settings["robot_3d"]:
+        log_robot(st, sim, scenario, settings)
+    st.send_blueprint(best_blueprint(n), make_active=True, make_default=True)
+    st.flush()
+    st.disconnect()
+    data = out.read(flush=True)
+    del st
+    if not data:
+        raise RuntimeError(f"{path}: rerun encoded an empty recording")
+    write_bytes(data, path)
+    try:
+        verify_recording(path, recording_id)
+    except BaseException:
+        path.unlink(missing_ok=True)   # our own file, just written: never left unverified
+        raise
+    return path
+
+
+def log_styles(st, n: int) -> None:
+    """Series names and colours of the simulation's curves (static), for ``n`` joints."""
+    import rerun as rr
+
+    for j in range(n):
+        base = f"joint{j + 1}"
+        st.log(f"sim/angle/{base}", rr.SeriesLines(names=[f"q{j + 1} desired", f"q{j + 1}"],
+                                                   colors=[DESIRED, ACTUAL]), static=True)
+        st.log(f"sim/velocity/{base}", rr.SeriesLines(names=[f"qd{j + 1} desired", f"qd{j + 1}"],
+                                                      colors=[DESIRED, ACTUAL]), static=True)
+        st.log(f"sim/torque/{base}", rr.SeriesLines(
+            names=[f"tau{j + 1}", "+limit", "-limit"], colors=[ACTUAL, [214, 39, 40], [214, 39, 40]],
+            interpolation_mode=rr.components.InterpolationMode.StepAfter), static=True)
+    joint_names = [f"joint{j + 1}" for j in range(n)]
+    colors = [joint_color(j) for j in range(n)]
+    st.log("sim/abs_error", rr.SeriesLines(names=joint_names, colors=colors), static=True)
+    st.log("sim/iae_cumulative", rr.SeriesLines(names=joint_names, colors=colors), static=True)
 
 
 def log_simulation(st, sim, scenario) -> None:

@@ -6,8 +6,10 @@ recording id derived from the run folder and seed) through its own :class:`rerun
 into a temporary file next to ``run.rrd``; :meth:`RerunTracker.close` finalises the file and renames
 it, so ``run.rrd`` is either absent or complete. No viewer is spawned and nothing goes to the network.
 
-What the recording holds (entity paths; timelines ``generation`` and ``evaluations`` for the run,
-``sim_time`` in seconds for the final simulation):
+What the recording holds (entity paths; timelines ``generation`` and ``evaluations``). A full run that
+finishes also writes ``run_best.rrd`` next to it (:func:`.rerun_simulation.write_best`): the best
+compromise's recording (application id ``puma_bench_best``, recording id the run's + ``-best``), on the
+``sim_time`` timeline (s), which it opens on, holding ``run/summary``, ``sim/*`` and ``robot/*`` below:
 
 ========================================  ===============================================================
 ``run/config``                            resolved config (TextDocument, markdown/yaml), static
@@ -51,13 +53,16 @@ import numpy as np
 
 from .base import GenerationStats, RunMeta
 from .rerun_blueprint import light_blueprint, make_blueprint
-from .rerun_draw import ACTUAL, DESIRED, bar_chart_columns, chain_geometry, joint_color, rank_colors, scatter_scale
+from .rerun_draw import DESIRED, bar_chart_columns, chain_geometry, joint_color, rank_colors, scatter_scale
 from .rerun_setup import (
     APPLICATION_ID,
     DEFAULTS,
     LIGHT_APPLICATION_ID,
     analytics_config_path,
+    best_path,
+    best_recording_id,
     check_settings,
+    close_stream,
     disable_analytics,
     is_light,
     open_sinks,
@@ -65,7 +70,7 @@ from .rerun_setup import (
     recording_name_for,
     verify_recording,
 )
-from .rerun_simulation import log_robot, log_simulation
+from .rerun_simulation import write_best
 
 # the module's former contents, split by concept (issue 27), stay importable from here for its users
 __all__ = ["APPLICATION_ID", "DEFAULTS", "RerunTracker", "analytics_config_path", "bar_chart_columns",
@@ -84,6 +89,7 @@ class RerunTracker:
         self.settings = check_settings(settings)
         self.light = bool(light)
         self.path: Path | None = None          # the final run.rrd
+        self.best_path: Path | None = None     # run_best.rrd, the best solution's recording (full runs, at finish)
         self.tmp_path: Path | None = None      # written until close()
         self.recording_id: str | None = None
         self.live_url: str | None = None       # where a viewer sees the run live (tracking.live), else None
@@ -171,26 +177,18 @@ class RerunTracker:
             for stat in ("min", "median"):
                 st.log(f"objectives_relative/{stat}/{name}", rr.SeriesLines(names=name, colors=joint_color(j)),
                        static=True)
-        n = self._n_joints
-        for j in range(n):
-            base = f"joint{j + 1}"
-            st.log(f"sim/angle/{base}", rr.SeriesLines(names=[f"q{j + 1} desired", f"q{j + 1}"],
-                                                       colors=[DESIRED, ACTUAL]), static=True)
-            st.log(f"sim/velocity/{base}", rr.SeriesLines(names=[f"qd{j + 1} desired", f"qd{j + 1}"],
-                                                          colors=[DESIRED, ACTUAL]), static=True)
-            st.log(f"sim/torque/{base}", rr.SeriesLines(
-                names=[f"tau{j + 1}", "+limit", "-limit"], colors=[ACTUAL, [214, 39, 40], [214, 39, 40]],
-                interpolation_mode=rr.components.InterpolationMode.StepAfter), static=True)
-        joint_names = [f"joint{j + 1}" for j in range(n)]
-        colors = [joint_color(j) for j in range(n)]
-        st.log("sim/abs_error", rr.SeriesLines(names=joint_names, colors=colors), static=True)
-        st.log("sim/iae_cumulative", rr.SeriesLines(names=joint_names, colors=colors), static=True)
 
     # -- the blueprint -----------------------------------------------------------------------
-    def blueprint(self, *, active_tab: int = 0):
+    def blueprint(self):
         """The layout the recording opens in (see :func:`make_blueprint`)."""
         return make_blueprint(self._meta.objective_names, self._n_joints,
-                              [self._meta.objective_names[j] for j in self._scatter], active_tab=active_tab)
+                              [self._meta.objective_names[j] for j in self._scatter])
+
+    @property
+    def recordings(self) -> tuple[Path, ...]:
+        """The files this tracker wrote, once closed: ``run.rrd`` and, for a full run that finished,
+        ``run_best.rrd`` (the run records their sizes and checksums in its summary)."""
+        return tuple(p for p in (self.path, self.best_path) if p is not None)
 
     # -- per generation -----------------------------------------------------------------------
     def log_generation(self, gen, stats: GenerationStats) -> None:
@@ -296,17 +294,21 @@ class RerunTracker:
     def finish(self, result, best_gains, sim, scenario) -> None:
         if self._stream is None:
             raise RuntimeError("RerunTracker.finish before start()")
-        self._flush_generations()
-        if not self.light:
-            log_simulation(self._stream, sim, scenario)
-            if self.settings["robot_3d"]:
-                log_robot(self._stream, sim, scenario, self.settings)
-        self._log_summary(result, np.asarray(best_gains, dtype=float), sim)
-        self._finished = True
-
-    def _log_summary(self, result, best_gains: np.ndarray, sim) -> None:
         import rerun as rr
 
+        self._flush_generations()
+        summary = self._summary(result, np.asarray(best_gains, dtype=float), sim)
+        if not self.light:
+            self.best_path = write_best(best_path(self.path), best_recording_id(self.recording_id),
+                                        recording_name_for(self._meta), self.settings, sim, scenario,
+                                        summary)
+            summary += (f"\n\nThe best compromise's simulation and robot: `{self.best_path.name}` next to "
+                        "this file (its own recording, on the sim_time timeline).")
+        self._stream.log("run/summary", rr.TextDocument(summary, media_type=rr.MediaType.MARKDOWN), static=True)
+        self._finished = True
+
+    def _summary(self, result, best_gains: np.ndarray, sim) -> str:
+        """The run's summary (markdown): budget, times, the best compromise's gains and IAE."""
         meta = self._meta
         n = len(best_gains) // 2
         iae = np.asarray(sim.iae, dtype=float)[0]
@@ -330,8 +332,7 @@ class RerunTracker:
         if self.light:
             lines += ["", "Light recording (progress only): this job's number is at or past "
                       f"`tracking.full_recordings` = {self.settings['full_recordings']}."]
-        self._stream.log("run/summary", rr.TextDocument("\n".join(lines), media_type=rr.MediaType.MARKDOWN),
-                         static=True)
+        return "\n".join(lines)
 
     # -- close -------------------------------------------------------------------------------
     def close(self) -> None:
@@ -356,12 +357,7 @@ class RerunTracker:
                     f"{self._last_gen}.", media_type=rr.MediaType.MARKDOWN), static=True)
         finally:
             self._stream = None
-            sink_error = None
-            try:   # a failed write (disk full) surfaces here as "File-writer thread shut down prematurely"
-                st.flush()
-                st.disconnect()  # finalises the file sink (footer) and closes it
-            except Exception as exc:  # noqa: BLE001 - the verification below says what went wrong
-                sink_error = exc
+            sink_error = close_stream(st)
             del st
         try:
             verify_recording(self.tmp_path, self.recording_id)

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from puma_bench.checks import validity as v
+from puma_bench.checks import validity_measures as vm
+from puma_bench.checks import validity_tables as vt
 from puma_bench.core.paths import group_options
 from puma_bench.model.scenario import load_scenario
 
@@ -24,17 +26,17 @@ def test_boundary_side_is_the_documented_relative_tolerance():
     lo, hi = np.zeros(6), np.r_[np.full(3, 100.0), np.full(3, 20.0)]
     X = np.array([[4.9, 50.0, 95.1, 1.0, 10.0, 19.0],
                   [5.1, 0.0, 94.9, 0.99, 1.01, 18.99]])
-    np.testing.assert_array_equal(v.boundary_side(X, lo, hi, 0.05),
+    np.testing.assert_array_equal(vm.boundary_side(X, lo, hi, 0.05),
                                   [[-1, 0, 1, -1, 0, 1],
                                    [0, -1, 0, -1, 0, 0]])
 
 
 def test_minimum_at_end_is_strict():
-    assert v.minimum_at_end([3.0, 2.0, 1.0]) == 1
-    assert v.minimum_at_end([1.0, 2.0, 3.0]) == -1
-    assert v.minimum_at_end([2.0, 1.0, 2.0]) == 0
-    assert v.minimum_at_end([1.0, 1.0, 2.0]) == 0        # tie with an interior point: not at a bound
-    assert v.minimum_at_end([5.0, 5.0, 5.0]) == 0        # flat
+    assert vm.minimum_at_end([3.0, 2.0, 1.0]) == 1
+    assert vm.minimum_at_end([1.0, 2.0, 3.0]) == -1
+    assert vm.minimum_at_end([2.0, 1.0, 2.0]) == 0
+    assert vm.minimum_at_end([1.0, 1.0, 2.0]) == 0        # tie with an interior point: not at a bound
+    assert vm.minimum_at_end([5.0, 5.0, 5.0]) == 0        # flat
 
 
 def test_dominated_counts_on_a_hand_made_front():
@@ -44,61 +46,62 @@ def test_dominated_counts_on_a_hand_made_front():
                   [1.5, 2.0],     # dominates (2, 2) only
                   [1.0, 2.0],     # dominates (1, 3) and (2, 2)
                   [4.0, 4.0]])    # dominated by all
-    np.testing.assert_array_equal(v.dominated_counts(P, front), [3, 0, 1, 2, 0])
-    assert v.dominated_counts(np.empty((0, 2)), front).shape == (0,)
+    np.testing.assert_array_equal(vm.dominated_counts(P, front), [3, 0, 1, 2, 0])
+    assert vm.dominated_counts(np.empty((0, 2)), front).shape == (0,)
 
 
 def test_relative_change_is_mean_absolute_change_over_mean():
     F = np.array([[1.0, 0.0, 2.0], [3.0, 0.0, 2.0]])
     G = np.array([[1.5, 0.0, 2.0], [2.0, 0.0, 2.0]])
-    np.testing.assert_allclose(v.relative_change(F, G), [1.5 / 4.0, 0.0, 0.0])
-    np.testing.assert_allclose(v.relative_change(np.zeros((2, 1)), np.ones((2, 1))), [1.0])   # no NaN
+    np.testing.assert_allclose(vm.relative_change(F, G), [1.5 / 4.0, 0.0, 0.0])
+    np.testing.assert_allclose(vm.relative_change(np.zeros((2, 1)), np.ones((2, 1))), [1.0])   # no NaN
 
 
 def test_hypervolume_exact_and_approximate_on_closed_forms():
-    assert v.hypervolume(np.array([[0.5, 0.5, 0.5]]), 10, 1024) == (0.125, "exact")
+    assert vt.hypervolume(np.array([[0.5, 0.5, 0.5]]), 10, 1024) == (0.125, "exact")
     Z = np.array([[0.25, 0.5], [0.5, 0.25], [0.6, 0.6], [1.2, 0.0]])   # a dominated row, one outside the box
-    hv, how = v.hypervolume(Z, 10, 1024)
+    hv, how = vt.hypervolume(Z, 10, 1024)
     assert how == "exact" and hv == pytest.approx(0.75 * 0.5 + 0.5 * 0.75 - 0.5 * 0.5, abs=1e-12)
-    hv, how = v.hypervolume(Z, 0, 1 << 14)
+    hv, how = vt.hypervolume(Z, 0, 1 << 14)
     assert how.startswith("hv_approx") and hv == pytest.approx(0.5, abs=5e-3)
-    assert v.hypervolume(np.array([[1.0, 0.5]]), 10, 1024) == (0.0, "exact")
+    assert vt.hypervolume(np.array([[1.0, 0.5]]), 10, 1024) == (0.0, "exact")
 
 
 def test_hv_reference_adapter_is_the_paper_reference_point():
     # conf/scenario/paper.yaml: PUMA 560 reference [38.4, 116.0, 231.0, 1e-6, 57.6, 1e-6] (IAE_4 = IAE_6 = 0: floor)
-    np.testing.assert_allclose(v.hv_reference(load_scenario("paper")), [38.4, 116.0, 231.0, 1e-6, 57.6, 1e-6])
+    np.testing.assert_allclose(vm.hv_reference(load_scenario("paper")), [38.4, 116.0, 231.0, 1e-6, 57.6, 1e-6])
 
 
 def test_probes_include_scaled_uniform_vectors_and_table1():
     sc = load_scenario("paper")
-    probes = dict(v._probes(sc, [2.0, 10.0], "puma560", np.zeros(12)))
+    probes = dict(vt.outside_probes(sc, [2.0, 10.0], "puma560", np.zeros(12)))
     np.testing.assert_allclose(
         probes["kp=10*kp_max, kd=2*sqrt(kp)"], np.r_[np.full(6, 1000.0), np.full(6, 2 * 1000.0**0.5)]
     )
     np.testing.assert_allclose(probes["kp=1*kp_max, kd=2*kd_max"], np.r_[np.full(6, 100.0), np.full(6, 200.0)])
     assert "kp=1*kp_max, kd=1*kd_max" not in probes       # the in-box corner is a baseline, not a probe
     assert len(probes) == 2 + (3 * 3 - 1) + 1
-    assert "paper Table 1" not in dict(v._probes(load_scenario("realistic", robot="ur5"), [2.0], "ur5", np.ones(12)))
+    ur5 = load_scenario("realistic", robot="ur5")
+    assert "paper Table 1" not in dict(vt.outside_probes(ur5, [2.0], "ur5", np.ones(12)))
     # a stable space: the best compromise scaled beyond it
     best = np.r_[np.full(6, 100.0), np.full(6, 10.0)]
-    stable = dict(v._probes(load_scenario("realistic"), [2.0], "puma560", best))
+    stable = dict(vt.outside_probes(load_scenario("realistic"), [2.0], "puma560", best))
     np.testing.assert_allclose(stable["best compromise, kp x 2"], np.r_[np.full(6, 200.0), np.full(6, 10.0)])
     np.testing.assert_allclose(stable["best compromise, kp and kd x 2"], 2 * best)
 
 
 def test_nominal_radius_closed_forms():
-    assert v.nominal_radius(load_scenario("paper"), 50.0, 10.0) is None  # continuous loop: no sampled-data model
+    assert vm.nominal_radius(load_scenario("paper"), 50.0, 10.0) is None  # continuous loop: no sampled-data model
     sc = load_scenario("realistic_boxbound" if HAS_BOXBOUND else "realistic")
     # zero gains: the double integrator's double root z = 1 (and z = 0 for each period of delay)
-    assert v.nominal_radius(sc, 0.0, 0.0) == pytest.approx(1.0, abs=1e-6)
+    assert vm.nominal_radius(sc, 0.0, 0.0) == pytest.approx(1.0, abs=1e-6)
     if getattr(sc, "delay_periods", 0) == 0:
         # no delay, measured velocity: P(z) = z^2 + (kp T^2/2 + kd T - 2) z + (1 + kp T^2/2 - kd T).
         # kp = 0: P = (z - 1)(z - 1 + kd T), roots 1 and 1 - kd T = -0.5 at kd = 150, T = 0.01
-        assert v.nominal_radius(sc, 0.0, 150.0) == pytest.approx(1.0, abs=1e-9)
+        assert vm.nominal_radius(sc, 0.0, 150.0) == pytest.approx(1.0, abs=1e-9)
         T = sc.dt
         kp, kd = 1.0 / T**2, 1.5 / T                       # P = z^2 + 0 z + (1 + 1/2 - 3/2) = z^2: deadbeat
-        assert v.nominal_radius(sc, kp, kd) == pytest.approx(0.0, abs=1e-6)
+        assert vm.nominal_radius(sc, kp, kd) == pytest.approx(0.0, abs=1e-6)
 
 
 # ------------------------------------------------------------------ command line
@@ -170,7 +173,7 @@ def test_a_loaded_scenario_variant_is_checked_under_its_own_name():
 def test_baselines_are_on_the_hv_normalisation(paper):
     b = paper.tables["baselines"].set_index("baseline")
     sc = load_scenario("paper")
-    corner = v.evaluate(sc.gain_upper, sc)[0] / v.hv_reference(sc)
+    corner = v.evaluate(sc.gain_upper, sc)[0] / vm.hv_reference(sc)
     inside = corner < 1
     expected = np.prod(1 - corner) if inside.all() else 0.0
     assert b.loc["corner point (all variables at the upper bound)", "hv"] == pytest.approx(expected, rel=1e-12)

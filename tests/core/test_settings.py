@@ -63,6 +63,8 @@ def test_a_missing_or_unknown_key_is_named_with_what_is_allowed():
     (S.OneOf((True, False, "viscous")), [True, False, "viscous"], [1, 0, "true", None]),
     (S.Flag(), [True, False], [1, "yes", None]),
     (S.Text(name=True), ["run.rrd", "a b"], ["", "../x", "a/b", ".", " x", "a\\b"]),
+    (S.Text(name=True, suffix=".rrd"), ["run.rrd", "mine.rrd"], [".rrd", "history.parquet", "summary.json", ".hydra",
+                                                                 "x.rrd/", "../x.rrd"]),
     (S.Ints(3, 1), [[1, 2, 3], [4, 5, 6]], [[1, 1, 2], [0, 1, 2], [1, 2], [1, 2, 3.0], "123", [[1], [2], [3]]]),
     (S.Nums(), [[1.0, 2], [3]], [[], [0, 1], [1, math.inf], [True]]),
     (S.Num(None), [-1e300, 0, 7], [math.nan, math.inf, -math.inf, True, None]),

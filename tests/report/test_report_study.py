@@ -4,6 +4,7 @@ writer (report/synthetic.py) -- and one real `experiment=study_smoke` multirun w
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -164,6 +165,10 @@ def test_a_run_listed_under_two_names_is_counted_once(tmp_path):
     assert sorted(r.path.name for r in runs) == ["a", "b"]
     (dup,) = skipped
     assert dup.path.name == "c_same_as_a" and dup.reason.startswith(f"duplicate of {tmp_path / 'a'}")
+    # a digest copied into another run's summary (other bits: another archive) does not drop that run
+    _write(tmp_path, "d_copied_digest", 0.02, "realvalued", seed=2, summary_extra={"config_digest": "d0"})
+    runs, skipped = load_runs([tmp_path])
+    assert sorted(r.path.name for r in runs) == ["a", "b", "d_copied_digest"] and len(skipped) == 1
 
 
 def test_runs_differing_in_a_non_factor_key_are_grouped_never_pooled(tmp_path):
@@ -256,9 +261,18 @@ def test_study_smoke_multirun_and_resume(tmp_path):
     csv = pd.read_csv(sweep / "report.csv")
     # the paper's Table 1 lies outside realistic's stable gain space (tests/problem): no baseline row for it
     assert {"random", "best uniform gains"} <= set(csv["algorithm"]) and "paper Table 1" not in set(csv["algorithm"])
+    # its last line: the wall, every run's evaluations, the kernel's speed beside it and the share it makes
+    clock = res.stdout.strip().splitlines()[-1]
+    assert clock.startswith(f"study: {len(runs)} runs and {sum(r.n_evals for r in runs):,} simulated evaluations in ")
+    speeds = dict(re.findall(r"(\w+ realistic) ([\d,]+)/s", clock))
+    assert set(speeds) == {"puma560 realistic"}, clock     # the smoke study has no suite arm
+    share = re.search(r"needs ([\d.]+) s for them: simulation is (\d+)% of the wall", clock)
+    need = sum(r.n_evals / float(speeds[f"{r.robot} realistic"].replace(",", "")) for r in runs)
+    assert share and abs(float(share[1]) - need) <= 0.05 + 0.01 * need and 0 <= int(share[2]) < 100, clock
     # resume: the same command recomputes nothing
     res2 = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=1200)
     assert res2.returncode == 0
+    assert "no run was simulated in it (every run was complete already)" in res2.stdout.strip().splitlines()[-1]
     assert res2.stdout.count("skipping") == len(runs) and "done:" not in res2.stdout
     # the report alone, from the finished folder: the same grid table, no job started
     res3 = subprocess.run([sys.executable, "-m", "puma_bench.study", str(sweep), "--out", str(tmp_path / "again.md")],
@@ -297,3 +311,15 @@ def test_study_smoke_multirun_and_resume(tmp_path):
         f"puma_bench.study: note: {sweep} records no report question (not a sweep, or one made before it was "
         "recorded): conf/config.yaml's is used, compare operators, baseline operators=sbx_pm"]
     assert pd.read_csv(tmp_path / "old_tests.csv", index_col="row").equals(g)
+
+
+def test_the_study_command_on_a_plain_sweep_says_so_in_one_line(tmp_path):
+    sweep = tmp_path / "sweep"
+    sweep.mkdir()
+    (sweep / "multirun.yaml").write_text("hydra:\n  mode: MULTIRUN\nseed: 0\n")   # a sweep's, no study block
+    res = subprocess.run([sys.executable, "-m", "puma_bench.study", str(sweep)], capture_output=True, text=True,
+                         timeout=300, cwd=tmp_path)
+    assert res.returncode == 2 and res.stderr.strip().splitlines() == [
+        f"puma_bench.study: error: {sweep} is a sweep, not a study (its multirun.yaml has no study block); its "
+        f"report: python -m puma_bench.report {sweep}"], res.stderr
+    assert sorted(p.name for p in sweep.iterdir()) == ["multirun.yaml"]

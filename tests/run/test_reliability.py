@@ -153,10 +153,31 @@ def test_3_summary_records_sizes_and_checksums(finished_sweep):
     sweep, _ = finished_sweep
     for run in runs_below(sweep):
         files = json.loads((run / "summary.json").read_text())["files"]
-        assert sorted(files) == ["archive.parquet", "history.parquet", "population.parquet", "run.rrd"]
+        assert sorted(files) == ["archive.parquet", "history.parquet", "population.parquet", "run.rrd", "run_best.rrd"]
         for name, rec in files.items():
             assert rec == results.file_record(run / name)
         assert run_status(run) == ("complete", "")
+
+
+def test_3_complete_means_consistent_files_listed_and_labels_as_configured(finished_sweep, tmp_path):
+    """A summary without its file list, or whose label (seed, operators) its .hydra/config.yaml contradicts:
+    corrupt, with the reason; the listing and the report then leave the run out instead of relabelling it."""
+    _, pristine = finished_sweep
+    sweep = tmp_path / "sw"
+    shutil.copytree(pristine, sweep)
+    a, b, *_ = runs_below(sweep)
+    s = json.loads((a / "summary.json").read_text())
+    del s["files"]
+    (a / "summary.json").write_text(json.dumps(s))
+    s = json.loads((b / "summary.json").read_text())
+    s["operators"] = "realvalued" if s["operators"] != "realvalued" else "sbx_pm"
+    (b / "summary.json").write_text(json.dumps(s))
+    assert run_status(a) == ("corrupt", "summary.json lists no files (their sizes and SHA-256): the run cannot be "
+                                        "verified")
+    status, reason = run_status(b)
+    assert status == "corrupt" and reason.startswith(f"summary.json says operators={s['operators']!r}, the run's "
+                                                     ".hydra/config.yaml"), reason
+    assert read_summary(a) is None and read_summary(b) is None
 
 
 def test_3_damaged_runs_are_corrupt_refused_by_merge_listed_by_report_recomputed_by_resume(finished_sweep, tmp_path):
@@ -254,6 +275,20 @@ BAD = {
     "escaping experiment_name": (["experiment_name=../../escape"], "experiment_name"),
     "scatter objective 99": (["tracking.scatter_objectives=[1,2,99]"], "tracking.scatter_objectives"),
     "tracking.file outside": (["tracking.file=../x.rrd"], "tracking.file"),
+    # a recording may never take a results file's name (it would overwrite or shadow it)
+    "tracking.file a results file": (["tracking.file=history.parquet"], "tracking.file must be one file name ending "
+                                                                         "in .rrd"),
+    "two jobs in one folder": (["seed=0,1", "hydra.sweep.subdir=same", "hydra/launcher=basic"],
+                               "hydra.sweep.subdir must give each of the 2 jobs its own folder"),
+    "job folders outside the sweep": (["seed=0,1", "hydra.sweep.subdir=../../escape_${hydra.job.num}"],
+                                      "hydra.sweep.subdir must stay inside the sweep folder"),
+    "a user's folder as a job's": (["seed=0,1", "hydra.sweep.subdir=../../mine"],
+                                   "hydra.sweep.subdir must stay inside the sweep folder"),
+    "an algorithm key nothing reads": (["+algorithm.foo=1"], "unknown key 'algorithm.foo' (added with +; "
+                                                              "algorithm=nsga2 has no such key)"),
+    "a back-end key nothing reads": (["+backend.foo=1"], "unknown key 'backend.foo' (added with +; backend=pymoo"),
+    "output under /proc": (["output_root=/proc/x"], "cannot make or write this folder"),
+    "tracking.file the summary": (["tracking.file=summary.json"], "tracking.file must be one file name ending in .rrd"),
     "typo added with +": (["+pop_sise=10"], "did you mean pop_size"),
     "seed above 2^32-1": (["seed=99999999999999999999"], "seed must be an integer in [0, 4294967295]"),
     "seed range past 2^32-1": (["seed=4294967290..4294967296"], "seed must be an integer in [0, 4294967295]"),
@@ -288,6 +323,16 @@ def test_5_bad_value_one_line_exit_2_nothing_written(case, tmp_path):
     line = one_error_line(proc)
     assert expect in line, line
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("inherited", ["dead", "abc"])
+def test_5_a_stale_parent_pid_in_the_environment_does_not_stop_the_workers(inherited, tmp_path):
+    """PUMA_BENCH_PARENT_PID left in a copied environment (a dead pid, or garbage): the app's own pid replaces
+    it, and both workers finish their jobs (they exited with code 70 when it was trusted)."""
+    env = {**os.environ, "PUMA_BENCH_PARENT_PID": str(dead_pid()) if inherited == "dead" else inherited}
+    proc = app([*SMOKE, "tracking=none", "seed=0,1", "output_root=out"], tmp_path, env=env)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert [read_summary(r)["status"] for r in runs_below(tmp_path / "out")] == ["complete", "complete"]
 
 
 def test_5_a_study_without_a_baseline_family_is_refused_before_any_job(tmp_path):
@@ -425,3 +470,51 @@ def test_7_num_threads_below_one(n):
 
     with pytest.raises(ValueError, match="num_threads must be an integer >= 1"):
         evaluate(reference_gains(), "paper", num_threads=n, allow_out_of_bounds=True)
+
+
+def test_4_ctrl_c_ends_with_the_job_table_and_one_line(tmp_path):
+    """SIGINT to the whole process group (what a terminal's Ctrl-C sends) in the middle of a sweep: the job
+    table of what finished, one line on stderr, exit 130, no traceback, no worker left."""
+    proc = subprocess.Popen([sys.executable, "-m", "puma_bench", *SMOKE, "tracking=none", "seed=0..3", "n_gen=400",
+                             "output_root=out"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True,
+                            # a background child ignores SIGINT; a terminal's foreground job does not
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.time() + 120
+    while not list(tmp_path.rglob("puma_bench.log")) and time.time() < deadline:   # the jobs have started
+        time.sleep(0.2)
+    time.sleep(2.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    assert err.strip().splitlines() == ["puma_bench: interrupted (Ctrl-C): finished jobs are kept; the same "
+                                        "command resumes the rest"], err[-2000:]
+    assert "job  overrides" in out and "4 job(s)" in out
+    time.sleep(1.0)
+    with pytest.raises(ProcessLookupError):   # the group is gone: no worker outlived the call
+        os.killpg(proc.pid, 0)
+
+
+def test_5_config_dir_goes_through_validation_and_the_folder_check(tmp_path):
+    """--config-dir DIR (a user's experiment in it): validated and claimed as any call. A user's folder as
+    hydra.run.dir is refused and untouched; a bad value is one line with nothing written; DIR's own
+    experiment runs."""
+    mine = tmp_path / "mine"
+    (mine / "experiment").mkdir(parents=True)
+    (mine / "experiment" / "mine.yaml").write_text("# @package _global_\ndefaults:\n  - smoke\n  - _self_\n"
+                                                   "pop_size: 6\n")
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "summary.json").write_text('{"mine": 1}')
+    (user / "error.json").write_text('{"e": 1}')
+    line = one_error_line(app(["--config-dir", str(mine), "experiment=mine", "tracking=none", "hydra.run.dir=."],
+                              user))
+    assert "hydra.run.dir=. is not empty and not a puma_bench run folder" in line, line
+    assert (user / "summary.json").read_text() == '{"mine": 1}' and (user / "error.json").read_text() == '{"e": 1}'
+    work = tmp_path / "work"
+    work.mkdir()
+    line = one_error_line(app([f"--config-dir={mine}", "experiment=mine", "pop_size=1", "output_root=out"], work))
+    assert line == "puma_bench: error: pop_size must be an integer >= 2, got 1" and list(work.iterdir()) == []
+    proc = app(["-cd", str(mine), "experiment=mine", "tracking=none", "output_root=out"], work)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert [read_summary(r)["pop_size"] for r in runs_below(work / "out")] == [6]

@@ -101,3 +101,31 @@ def test_summary_is_json_without_nan(tmp_path):
     files = written.pop("files")   # the writer adds each table's size and SHA-256 (puma_bench.run.results)
     assert set(files) >= {"population.parquet", "archive.parquet"}
     assert written == json.loads(json.dumps(summary))
+
+
+def test_recorder_never_clears_a_users_folder_and_is_one_writer_at_a_time(tmp_path):
+    """A user's summary.json / error.json or any other file: refused in one line, untouched; a second
+    recorder on a folder in use: refused, naming the holder; the recorder's own folder: recorded again."""
+    from puma_bench.run.folder_lock import FolderError
+
+    problem = puma_bench.tuning_problem(scenario="ideal", evaluator="pinocchio")
+    user = tmp_path / "mine"
+    user.mkdir()
+    (user / "summary.json").write_text('{"mine": 1}')
+    (user / "error.json").write_text('{"x": 2}')
+    with pytest.raises(FolderError, match="is not empty and not a recorded run .holds summary.json, error.json"):
+        problem.recorder(user, algorithm="x", seed=0)
+    assert (user / "summary.json").read_text() == '{"mine": 1}' and (user / "error.json").read_text() == '{"x": 2}'
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "thesis.md").write_text("mine")
+    with pytest.raises(FolderError, match="holds thesis.md"):
+        problem.recorder(tmp_path / "notes", algorithm="x", seed=0)
+    a = problem.recorder(tmp_path / "r", algorithm="a", seed=0)
+    with pytest.raises(FolderError, match=r"is in use by another recorder \(pid \d+ on "):
+        problem.recorder(tmp_path / "r", algorithm="b", seed=1)
+    X = np.full((2, 12), 50.0)
+    a.generation(X, *a.evaluate(X))
+    a.finish()
+    b = problem.recorder(tmp_path / "r", algorithm="b", seed=1)   # its own complete run: recorded again
+    b.generation(X, *b.evaluate(X))
+    assert b.finish()["algorithm"] == "b" and read_summary(tmp_path / "r")["seed"] == 1

@@ -18,6 +18,7 @@ import pytest
 from puma_bench.dynamics.simulation import closed_loop
 from puma_bench.model.scenario import load_scenario
 from puma_bench.problem.interfaces import Generation, RunResult
+from puma_bench.run.results import file_record
 from puma_bench.tracking import merge as merge_module
 from puma_bench.tracking import rerun_tracker as rt
 from puma_bench.tracking.base import GenerationStats, RunMeta
@@ -234,9 +235,54 @@ def test_scatter_keeps_every_final_point_in_view(tmp_path, scenario, best):
     np.testing.assert_allclose(box["Boxes3D:half_sizes"][0][0], [0.5] * 3)
 
 
+def blueprint_values(path: Path) -> list:
+    """Every value the blueprint store of an .rrd holds (flattened): its views, panels, timelines."""
+    out = []
+
+    def flat(v):
+        if isinstance(v, (list, tuple)):
+            for x in v:
+                flat(x)
+        elif isinstance(v, dict):
+            for x in v.values():
+                flat(x)
+        else:
+            out.append(v)
+
+    reader = RrdReader(path)
+    for bp in reader.blueprints():
+        for chunk in reader.stream(store=bp).to_chunks():
+            for key, values in chunk.to_record_batch().to_pydict().items():
+                if "RowId" not in key:
+                    flat(values)
+    return out
+
+
+def test_best_solution_is_its_own_recording_on_sim_time(recording):
+    """The best solution opens drawn: its own recording (application id puma_bench_best, paired with the
+    run's id), whose blueprint's time panel is on sim_time, while the run's is on generation and holds no
+    simulation; the summary lists both files."""
+    run_dir, tracker = recording
+    best = run_dir / "run_best.rrd"
+    assert tracker.best_path == best and tracker.recordings == (run_dir / "run.rrd", best)
+    (rec,) = RrdReader(best).recordings()
+    assert rec.application_id == "puma_bench_best" and rec.recording_id == tracker.recording_id + "-best"
+    assert {b.application_id for b in RrdReader(best).blueprints()} == {"puma_bench_best"}
+    assert "sim_time" in blueprint_values(best) and "generation" not in blueprint_values(best)
+    assert "generation" in blueprint_values(run_dir / "run.rrd") and "sim_time" not in blueprint_values(
+        run_dir / "run.rrd")
+    entities = {c.entity_path for c in RrdReader(run_dir / "run.rrd").stream().to_chunks()}
+    assert not {e for e in entities if e.startswith(("/sim", "/robot"))}
+    name = static_values(best, "/__properties")["RecordingInfo:name"]
+    assert name == [["unit / nsga2 + sbx_pm / seed 7 / best compromise"]]
+    assert "Best compromise" in static_values(best, "/run/summary")["TextDocument:text"][0][0]
+    assert "run_best.rrd" in static_values(run_dir / "run.rrd", "/run/summary")["TextDocument:text"][0][0]
+    assert not list(run_dir.glob(".*tmp"))
+
+
 def test_sim_time_timeline(recording, scenario, best):
     run_dir, _ = recording
-    path = run_dir / "run.rrd"
+    path = run_dir / "run_best.rrd"
     T = scenario.n_samples
     rows, timelines = temporal_rows(path)
     for j in range(1, 7):
@@ -279,7 +325,8 @@ def test_atomic_write_and_incomplete_run(tmp_path, scenario):
     tracker.close()   # no finish: a failed run still leaves a complete, readable file
     tracker.close()   # idempotent
     assert (tmp_path / "rec.rrd").is_file() and not tracker.tmp_path.exists()
-    assert [p.name for p in tmp_path.iterdir()] == ["rec.rrd"]
+    assert [p.name for p in tmp_path.iterdir()] == ["rec.rrd"]   # no best solution: the run did not finish
+    assert tracker.recordings == (tmp_path / "rec.rrd",)
     summary = static_values(tmp_path / "rec.rrd", "/run/summary")["TextDocument:text"][0][0]
     assert "incomplete" in summary
     rows, _ = temporal_rows(tmp_path / "rec.rrd", "Scalars:scalars")
@@ -303,16 +350,21 @@ def test_merge_sweep(tmp_path, scenario, best):
     sweep = tmp_path / "sweep"
     ids = [write_run(sweep / f"{i}_seed={s}", scenario, best, seed=s).recording_id for i, s in enumerate((1, 2))]
     for i, (s, hv) in enumerate(((1, 0.61), (2, 0.64))):   # the summaries name the runs and pick the best
-        (sweep / f"{i}_seed={s}" / "summary.json").write_text(json.dumps(
-            {"experiment": "unit", "algorithm": "nsga2", "operators": "sbx_pm", "seed": s, "final_archive_hv": hv}))
+        d = sweep / f"{i}_seed={s}"
+        (d / "summary.json").write_text(json.dumps(
+            {"experiment": "unit", "algorithm": "nsga2", "operators": "sbx_pm", "seed": s, "final_archive_hv": hv,
+             "files": {n: file_record(d / n) for n in ("run.rrd", "run_best.rrd")}}))
     out = merge_sweep(sweep)
     assert out == sweep / "sweep.rrd"
     merged = recording_ids(out)
-    assert len(merged) == 3 and set(ids) < set(merged)   # the runs + the comparison recording
-    # in the file's order (what the viewer receives): the runs as found, then the comparison, the one it opens on
+    bests = [f"{i}-best" for i in ids]
+    assert len(merged) == 5 and set(ids) | set(bests) < set(merged)   # runs, their best solutions, the comparison
+    # in the file's order (what the viewer receives): each run and its best solution as found, then the
+    # comparison, the one it opens on
     order = list(dict.fromkeys(store_order(out)))
-    assert [rid for _, rid in order] == [*ids, next(iter(set(merged) - set(ids)))]
-    assert [app for app, _ in order] == ["puma_bench_run"] * 2 + ["puma_bench_sweep"]
+    assert [rid for _, rid in order] == [ids[0], bests[0], ids[1], bests[1],
+                                         next(iter(set(merged) - set(ids) - set(bests)))]
+    assert [app for app, _ in order] == ["puma_bench_run", "puma_bench_best"] * 2 + ["puma_bench_sweep"]
     # the comparison: both runs' HV curves side by side under their full names, the best run's robot
     comp = merge_module.write_comparison(sorted(sweep.rglob("run.rrd")), tmp_path / "comparison.rrd", sweep)
     for i, s in enumerate((1, 2)):
@@ -324,7 +376,8 @@ def test_merge_sweep(tmp_path, scenario, best):
     rows, _ = temporal_rows(comp)
     assert rows["/best_run/robot/links"] == rows["/best_run/sim/angle/joint1"] == scenario.n_samples + 1
     assert "/best_run/robot/final_pose" in {c.entity_path for c in RrdReader(comp).stream().filter(is_static=True)}
-    assert {b.application_id for b in RrdReader(out).blueprints()} == {"puma_bench_run", "puma_bench_sweep"}
+    assert {b.application_id for b in RrdReader(out).blueprints()} == {"puma_bench_run", "puma_bench_best",
+                                                                       "puma_bench_sweep"}
     # running it again does not swallow its own output; the CLI entry point works too
     proc = subprocess.run(
         [sys.executable, "-m", "puma_bench.tracking.merge", str(sweep), "-o", str(tmp_path / "m.rrd")],
@@ -453,16 +506,20 @@ def test_light_recording_holds_the_progress_only(tmp_path, scenario, best):
                 for v in c.to_record_batch().to_pydict()["Scalars:scalars"]] for p in (full, light)]
         assert get[0] == get[1]
     assert "Light recording" in static_values(light, "/run/summary")["TextDocument:text"][0][0]
-    assert light.stat().st_size < full.stat().st_size / 5
+    # against the full run's recordings: its progress and its best solution's (the simulation, the robot)
+    assert light.stat().st_size < (full.stat().st_size + (full.parent / "run_best.rrd").stat().st_size) / 5
     # job numbers from full_recordings on are light; null records every job in full
     assert [rt.is_light({"full_recordings": 2}, j) for j in range(4)] == [False, False, True, True]
     assert not rt.is_light({"full_recordings": None}, 10**6)
     with pytest.raises(ValueError, match="full_recordings"):
         rt.RerunTracker({"full_recordings": -1})
     # the sweep's Best run tab comes from the best run that has a full recording
+    assert not (light.parent / "run_best.rrd").exists()   # a light run has no best solution's recording
     for i, hv in ((0, 0.61), (1, 0.64)):   # the light run has the higher HV
-        (tmp_path / f"{i}_seed=1" / "summary.json").write_text(json.dumps(
-            {"experiment": "unit", "algorithm": "nsga2", "operators": "sbx_pm", "seed": 1, "final_archive_hv": hv}))
+        d = tmp_path / f"{i}_seed=1"
+        (d / "summary.json").write_text(json.dumps(
+            {"experiment": "unit", "algorithm": "nsga2", "operators": "sbx_pm", "seed": 1, "final_archive_hv": hv,
+             "files": {n: file_record(d / n) for n in ("run.rrd", "run_best.rrd") if (d / n).is_file()}}))
     comp = merge_module.write_comparison([full, light], tmp_path / "comparison.rrd", tmp_path)
     rows, _ = temporal_rows(comp)
     assert rows["/best_run/sim/angle/joint1"] == scenario.n_samples + 1

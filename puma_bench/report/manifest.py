@@ -1,0 +1,122 @@
+"""Which files a report owns, so that writing one never deletes or overwrites a file it did not make.
+
+A report ``<stem>.md`` writes files next to it whose names start with its stem (``<stem>.csv``,
+``<stem>_tests.csv``, ``<stem>_<section>.md``, ...) and its figures into ``<stem>_files/``. That folder holds
+the report's manifest (:data:`MANIFEST`): the names of the files next to ``<stem>.md`` and of the figures it
+wrote. It is written before the first of them, marked open (a report killed half-way still owns what it
+wrote: an open manifest owns every figure in the folder), and again at the end with what was written.
+
+* :func:`check` (before anything is read or written): one line, :class:`ReportOutputError`, when ``--out``
+  is not a ``.md`` path, when ``<stem>_files/`` exists without a manifest (a folder of the user's) or holds
+  a file its closed manifest does not list, or when a file next to it that a report could write
+  (``<stem>.md``, ``<stem>.csv``, ``<stem>_*.md``, ``<stem>_*.csv``) exists and is not in the manifest.
+* :func:`claim` (once the report knows its file names, before it writes): the same check, then the open
+  manifest with the previous report's names and the new ones; the previous report's figures are removed.
+* :func:`finish` (after the last write): the previous report's files that this one did not rewrite are
+  removed (only names its manifest lists), and the manifest is rewritten with this report's names.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+from pathlib import Path
+
+from puma_bench.core.settings import ConfigError
+from puma_bench.run.results import write_json
+
+MANIFEST = "puma_bench_report.json"
+
+
+class ReportOutputError(ConfigError):
+    """The report's output would overwrite or delete a file it did not write; the message is one line."""
+
+
+def files_dir(out: Path) -> Path:
+    """The report's figure folder, ``<stem>_files/`` next to ``out``."""
+    return out.parent / f"{out.stem}_files"
+
+
+def _read(out: Path) -> dict:
+    try:
+        data = json.loads((files_dir(out) / MANIFEST).read_text())
+        names = {k: {n for n in data[k] if isinstance(n, str) and "/" not in n} for k in ("files", "figures")}
+        return {**names, "open": bool(data.get("open", False))}
+    except (OSError, ValueError, KeyError, TypeError):
+        return {"files": set(), "figures": set(), "open": False}
+
+
+def owned(out: Path) -> set[str]:
+    """The names next to ``out`` that the previous report there wrote (its manifest; empty without one)."""
+    return _read(out)["files"]
+
+
+def _foreign_figures(out: Path) -> list[Path]:
+    """Files in ``<stem>_files/`` that no report wrote (not in a closed manifest; an open one owns them all)."""
+    d, m = files_dir(out), _read(out)
+    if not d.is_dir() or m["open"]:
+        return []
+    return sorted(p for p in d.iterdir() if p.name != MANIFEST and p.name not in m["figures"])
+
+
+def _candidates(out: Path) -> list[Path]:
+    """Existing files next to ``out`` with a name a report of this stem writes."""
+    stem = glob.escape(out.stem)
+    names = {out.name, f"{out.stem}.csv"}
+    found = {p for pat in (f"{stem}_*.md", f"{stem}_*.csv") for p in out.parent.glob(pat)}
+    found |= {out.parent / n for n in names if (out.parent / n).exists()}
+    return sorted(p for p in found if p.is_file() or p.is_symlink())
+
+
+def check(out: Path) -> None:
+    """ReportOutputError unless ``out`` may be written (see the module doc); nothing is written."""
+    out = Path(out)
+    if out.suffix != ".md":
+        raise ReportOutputError(f"--out {out}: the report is a markdown file, give a path ending in .md "
+                                f"(e.g. {out.with_suffix('.md')})")
+    d = files_dir(out)
+    marked = (d / MANIFEST).is_file()
+    if d.exists() and not d.is_dir():
+        raise ReportOutputError(f"--out {out}: {d} is a file, where the report keeps its figures; choose another "
+                                "--out")
+    if d.is_dir() and not marked and any(d.iterdir()):
+        raise ReportOutputError(f"--out {out}: {d} exists and is not a report's figure folder (it has no {MANIFEST});"
+                                " choose another --out, or move the folder")
+    mine = owned(out) if marked else set()
+    foreign = [p for p in _candidates(out) if p.name not in mine] + (_foreign_figures(out) if marked else [])
+    if foreign:
+        shown = ", ".join(str(p) for p in foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        raise ReportOutputError(f"--out {out}: {shown} exist(s) and was not written by a report there (not in "
+                                f"{d / MANIFEST}); choose another --out, or move them")
+
+
+def _write(out: Path, names: set[str], figures: set[str], is_open: bool) -> None:
+    d = files_dir(out)
+    d.mkdir(parents=True, exist_ok=True)
+    write_json({"report": out.name, "files": sorted(names), "figures": sorted(figures), "open": is_open},
+               d / MANIFEST)
+
+
+def claim(out: Path, names: list[str]) -> set[str]:
+    """Check ``out`` again, then record the previous report's names and ``names`` (what this one writes next
+    to ``out``) in the manifest and remove the previous figures; returns the previous names."""
+    out = Path(out)
+    check(out)
+    m = _read(out)
+    d = files_dir(out)
+    figures = m["figures"] | ({p.name for p in d.iterdir() if p.name != MANIFEST} if m["open"] and d.is_dir()
+                              else set())
+    _write(out, m["files"] | set(names), figures, True)
+    for name in figures:   # the previous report's figures (check() refused any other file in the folder)
+        (d / name).unlink(missing_ok=True)
+    return m["files"]
+
+
+def finish(out: Path, prev: set[str], names: list[str]) -> None:
+    """Remove the previous report's files that this one did not write (only names the manifest lists),
+    then record this report's ``names``."""
+    out = Path(out)
+    for name in sorted(prev - set(names)):
+        (out.parent / name).unlink(missing_ok=True)
+    d = files_dir(out)
+    _write(out, set(names), {p.name for p in d.iterdir() if p.name != MANIFEST and p.is_file()}, False)

@@ -1,0 +1,83 @@
+"""A report never deletes or overwrites a file it did not write (report.manifest): the real command on
+synthetic runs, a user's files next to ``--out`` and in its figure folder, checked byte for byte."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from puma_bench.report.manifest import MANIFEST
+from puma_bench.report.synthetic import write_run
+
+REF = [1.2, 1.2]
+
+
+def _sweep(root: Path) -> Path:
+    for ops, e in (("realvalued", 0.0), ("sbx_pm", 0.05)):
+        for s in range(3):
+            F = np.array([[0.0, 1.0 + e + 0.01 * s], [1.0 + e + 0.01 * s, 0.0]])
+            write_run(root / f"{ops}_{s}", archive_F=F, population_F=F, found_at=[1, 2], pop_size=4, n_gen=4,
+                      seed=s, operators=ops, scenario="synthetic",
+                      summary_extra={"hv_reference": REF, "hv_reference_source": "a test's reference controller"})
+    return root
+
+
+def report(sweep: Path, out: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "puma_bench.report", str(sweep), "--out", str(out), "--no-simulate"],
+                          capture_output=True, text=True, timeout=600)
+
+
+def digest(folder: Path) -> dict:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_a_users_files_are_never_touched_and_the_reports_own_are_replaced(tmp_path):
+    sweep = _sweep(tmp_path / "sweep")
+    notes = tmp_path / "notes"
+    (notes / "thesis_files").mkdir(parents=True)
+    (notes / "thesis_files" / "mine.png").write_bytes(b"my figure")
+    (notes / "thesis.csv").write_text("my,data\n1,2\n")
+    (notes / "data.csv").write_text("x\n1\n")
+    before = digest(notes)
+    for out, says in ((notes / "thesis.md", "thesis_files exists and is not a report's figure folder"),
+                      (notes / "data.csv", "give a path ending in .md")):
+        res = report(sweep, out)
+        lines = res.stderr.strip().splitlines()
+        assert res.returncode == 2 and len(lines) == 1 and says in lines[0], res.stderr
+        assert digest(notes) == before                      # nothing written, nothing lost
+    (notes / "thesis_files" / "mine.png").unlink()          # only the csv is the user's now
+    (notes / "thesis_files").rmdir()
+    res = report(sweep, notes / "thesis.md")
+    assert res.returncode == 2 and "thesis.csv exist(s) and was not written by a report there" in res.stderr
+    assert (notes / "thesis.csv").read_text() == "my,data\n1,2\n"
+
+    # a fresh place: written with its manifest; written again in place (its own files); a user's file
+    # beside it or in its figure folder stops the next one, untouched
+    out = tmp_path / "rep" / "r.md"
+    res = report(sweep, out)
+    assert res.returncode == 0, res.stderr
+    m = json.loads((tmp_path / "rep" / "r_files" / MANIFEST).read_text())
+    assert m["open"] is False and {"r.md", "r.csv", "r_tests.csv", "r_commands.md"} <= set(m["files"])
+    assert set(m["figures"]) == {p.name for p in (tmp_path / "rep" / "r_files").glob("*.png")} != set()
+    assert set(m["files"]) == {p.name for p in (tmp_path / "rep").iterdir() if p.is_file()}
+    assert report(sweep, out).returncode == 0
+    (tmp_path / "rep" / "r_notes.md").write_text("mine")
+    (tmp_path / "rep" / "r_files" / "mine.png").write_bytes(b"mine")
+    before = digest(tmp_path / "rep")
+    res = report(sweep, out)
+    assert res.returncode == 2 and "r_notes.md" in res.stderr and "mine.png" in res.stderr, res.stderr
+    assert digest(tmp_path / "rep") == before
+    # a report killed half-way leaves an open manifest: the next one owns and replaces what it wrote
+    (tmp_path / "rep" / "r_notes.md").unlink()
+    (tmp_path / "rep" / "r_files" / "mine.png").unlink()
+    m["open"] = True
+    (tmp_path / "rep" / "r_files" / MANIFEST).write_text(json.dumps(m))
+    (tmp_path / "rep" / "r_files" / "half_written.png").write_bytes(b"")
+    assert report(sweep, out).returncode == 0
+    assert not (tmp_path / "rep" / "r_files" / "half_written.png").exists()
