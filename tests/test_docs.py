@@ -84,7 +84,7 @@ CHECK_ONLY: list[tuple[str, str, dict]] = [
     (r"hydra/launcher=puma_bench_slurm",
      "the study on a multi-node Slurm cluster with a shared file system; tests/app/test_slurm.py runs "
      "experiment=study_smoke through this launcher (batches of 20, 6 jobs per task) on a single-node one", {}),
-    (r"experiment=study", "the study: 2,550 runs, about 45 minutes", {}),
+    (r"experiment=study", "the study: 5,986 runs, about 90 minutes on 2 cores", {}),
     (r"^python -m puma_bench\.study \S+ --verify \d+$",
      "re-runs runs of a finished study (experiments/study exists only after it); tests/run/test_verify.py runs "
      "--verify on real sweeps, one made on another CPU target", {}),

@@ -110,8 +110,9 @@ MAX_MODULE_LINES = 500
 MAX_FUNCTION_LINES = 80
 # modules over the budget: why
 BIG_MODULES = {
-    "puma_bench.core.settings": "every group's schema in one place (its docstring), the trackers' too; pending "
-                                "a split per group as robot_schema was",
+    "puma_bench.core.settings": "the rules and every group's schema in one place (its docstring), the "
+                                "trackers' too: a value's type and range are found in one file (the robot "
+                                "files' physics, a schema of its own, is core.robot_schema)",
     "puma_bench.dynamics.kernel": "one numba kernel: the block loop and its stages share compiled helpers "
                                   "(splitting the compiled module changes the cache)",
 }
@@ -124,7 +125,6 @@ BIG_FUNCTIONS = {
     ("puma_bench.report.sections", "section_md"): "one problem's appendix page, in print order",
     ("puma_bench.report.suite_page", "suite_md"): "the suite's appendix page, in print order",
     ("puma_bench.report.markdown", "build_report"): "the report's files in the order they are written",
-    ("puma_bench.report.synthetic", "write_run"): "pending split, issue 27 item 3",
 }
 
 

@@ -16,17 +16,19 @@
 # one family over every cell, pair and indicator it states: 2 pairs (realvalued and realvalued_line vs
 # sbx_pm) x 4 indicators (HV, IGD+, best IAE sum, best Chebyshev) x 22 cells (the 16 of the grid,
 # NSGA-III, AGE-MOEA, the 4 other suite robots) = m = 176; Holm's first step alpha/m = 0.05/176 =
-# 0.000284; power 0.8 at A12 = 0.71 needs n = 73 (simulated power 0.807; at n = 30 it is 0.31).
+# 0.000284; power 0.8 at A12 = 0.71 needs n = 73 (simulated power 0.807; at n = 30 it is 0.18).
 # The report's design section recomputes both from the family it tested.
 #
-# Budget, measured on this 2-core machine (AMD EPYC, AVX2; the kernel ~1,100 PUMA 560 evaluations/s per
-# thread, one evaluation = 2 plant variants): the same study at 30 seeds ran 2,460 runs and 2,355,840
-# evaluations in 30 min 20 s (runs ~24 min, report ~6.5 min). Evaluations per run: pop_size x (n_gen + 1).
+# Budget, measured on this 2-core machine (AMD EPYC, AVX2): `python -m puma_bench experiment=study` from an
+# empty folder ran the 5,986 runs and 5,732,544 evaluations below in 88 min 40 s wall (runs ~74 min with
+# other work on the machine, validity of the 5 problems and the report ~15 min, of it 510 s the report's
+# statistics); the kernel alone beside it needs 44 min 43 s for them (its last line). Evaluations per run:
+# pop_size x (n_gen + 1).
 #   grid     3 families x 73 seeds x sum(pop) x sum(n_gen + 1) = 219 x 120 x 124 = 3,258,720
 #   random   73 seeds x 14,880                                                  = 1,086,240
 #   manyobj  2 algorithms x 3 families x 73 x 1,056                             =   462,528
 #   suite    4 robots x 3 families x 73 x 1,056 (the PUMA 560's cell is the grid's) = 925,056
-#   5,732,544 evaluations, 82 configurations x 73 = 5,986 runs: ~60 min of runs and ~15 min of report here.
+#   5,732,544 evaluations, 82 configurations x 73 = 5,986 runs.
 # The issue's example grid (pop 20-200 x n_gen 25-200, 140,230 evaluations per seed and family) at
 # 73 seeds would take about 10 hours here: this grid keeps 16 cells, their 8 x 8 spread of budgets
 # (72 to 4,160 evaluations) and the equal-budget diagonals, at the small budgets the paper's own run

@@ -49,6 +49,53 @@ def _gains(n_rows: int, n: int, rng) -> np.ndarray:
     return rng.uniform(0.0, 100.0, size=(n_rows, 2 * n))
 
 
+def _tables(A, P, AX, PX, found_at, div, var, obj):
+    """(archive, population, finite rows of P): the two tables as the run writer stores them."""
+    arch = pd.DataFrame(np.hstack([AX, A]), columns=var + obj)
+    arch["found_at"] = found_at.astype(np.int64)
+    arch["dominated_at"] = np.zeros(len(A), dtype=np.int64)   # given fronts: nothing evicted
+    arch["final"] = True
+    pop = pd.DataFrame(np.hstack([PX, P]), columns=var + obj)
+    finite = np.isfinite(P).all(1)
+    nd = np.zeros(len(P), bool)
+    if finite.any():
+        nd[finite] = nondominated_mask(P[finite])
+    pop["nondominated"] = nd
+    pop["diverged"] = div
+    pop["rank"] = np.where(nd, 0, 1).astype(np.int64)
+    return arch, pop, finite
+
+
+def _history(A, found_at, href, n_evals, pop_size, n_gen, wall_time, obj) -> pd.DataFrame:
+    """One row per generation: the archive found by then, its HV, sizes and per-objective min / median."""
+    rows = []
+    exact = len(A) <= 150  # the stored hv of big synthetic archives is a cheap stand-in (the report recomputes HV)
+    hv = (lambda S: hypervolume(S, href) if len(S) else 0.0) if exact else (lambda S: len(S) / max(1, len(A)))
+    for g in range(n_gen + 1):
+        ne = min(n_evals, pop_size * (g + 1))
+        sub = A[found_at <= ne]
+        ok = sub[np.isfinite(sub).all(1)]
+        row = {"generation": g, "n_evals": ne, "hv": hv(ok), "archive_hv": hv(ok), "archive_hv_se": 0.0,
+               "archive_size": len(ok), "n_diverged": 0, "wall_time": wall_time * (g + 1) / (n_gen + 1),
+               "eval_time": 0.8 * wall_time * (g + 1) / (n_gen + 1)}
+        for j in range(len(obj)):
+            row[f"{obj[j]}_min"] = float(ok[:, j].min()) if len(ok) else 0.0
+            row[f"{obj[j]}_median"] = float(np.median(ok[:, j])) if len(ok) else 0.0
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _write_config(path: Path, cfg: dict, config_extra: dict | None, overrides: str) -> None:
+    """``.hydra/config.yaml`` (``cfg`` with ``config_extra`` merged into the groups it names) and overrides.yaml."""
+    for key, value in (config_extra or {}).items():   # e.g. {"operators": {"repair": "reflect"}}
+        if isinstance(value, dict) and isinstance(cfg.get(key), dict):
+            cfg[key] = {**cfg[key], **value}
+        else:
+            cfg[key] = value
+    (path / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    (path / ".hydra" / "overrides.yaml").write_text(overrides)
+
+
 def write_run(path, *, archive_F, found_at=None, population_F=None, scenario: str = "realistic",
               robot: str = "puma560", algorithm: str = "nsga2", operators: str = "sbx_pm",
               backend: str = "pymoo", pop_size: int = 10, n_gen: int = 5, seed: int = 0,
@@ -73,47 +120,12 @@ def write_run(path, *, archive_F, found_at=None, population_F=None, scenario: st
     PX = _gains(len(P), n, rng) if population_X is None else np.asarray(population_X, float)
     var, obj = schema.variable_names(n), schema.objective_names(n)
 
-    arch = pd.DataFrame(np.hstack([AX, A]), columns=var + obj)
-    arch["found_at"] = found_at.astype(np.int64)
-    arch["dominated_at"] = np.zeros(len(A), dtype=np.int64)   # given fronts: nothing evicted
-    arch["final"] = True
-    pop = pd.DataFrame(np.hstack([PX, P]), columns=var + obj)
-    finite = np.isfinite(P).all(1)
-    nd = np.zeros(len(P), bool)
-    if finite.any():
-        nd[finite] = nondominated_mask(P[finite])
-    pop["nondominated"] = nd
-    pop["diverged"] = div
-    pop["rank"] = np.where(nd, 0, 1).astype(np.int64)
-
+    arch, pop, finite = _tables(A, P, AX, PX, found_at, div, var, obj)
     href = _hv_reference(scenario, n, A)
-    history = None
-    if write_history:
-        rows = []
-        exact = len(A) <= 150  # the stored hv of big synthetic archives is a cheap stand-in (the report recomputes HV)
-        hv = (lambda S: hypervolume(S, href) if len(S) else 0.0) if exact else (lambda S: len(S) / max(1, len(A)))
-        for g in range(n_gen + 1):
-            ne = min(n_evals, pop_size * (g + 1))
-            sub = A[found_at <= ne]
-            ok = sub[np.isfinite(sub).all(1)]
-            row = {"generation": g, "n_evals": ne, "hv": hv(ok), "archive_hv": hv(ok), "archive_hv_se": 0.0,
-                   "archive_size": len(ok), "n_diverged": 0, "wall_time": wall_time * (g + 1) / (n_gen + 1),
-                   "eval_time": 0.8 * wall_time * (g + 1) / (n_gen + 1)}
-            for j in range(n):
-                row[f"{obj[j]}_min"] = float(ok[:, j].min()) if len(ok) else 0.0
-                row[f"{obj[j]}_median"] = float(np.median(ok[:, j])) if len(ok) else 0.0
-            rows.append(row)
-        history = pd.DataFrame(rows)
-
+    history = _history(A, found_at, href, n_evals, pop_size, n_gen, wall_time, obj) if write_history else None
     cfg = {"seed": seed, "scenario": {"name": scenario}, "robot": {"name": robot}, "algorithm": {"name": algorithm},
            "pop_size": pop_size, "n_gen": n_gen, "operators": {"name": operators}, "backend": {"name": backend}}
-    for key, value in (config_extra or {}).items():   # e.g. {"operators": {"repair": "reflect"}}
-        if isinstance(value, dict) and isinstance(cfg.get(key), dict):
-            cfg[key] = {**cfg[key], **value}
-        else:
-            cfg[key] = value
-    (path / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
-    (path / ".hydra" / "overrides.yaml").write_text(f"- operators={operators}\n- seed={seed}\n")
+    _write_config(path, cfg, config_extra, f"- operators={operators}\n- seed={seed}\n")
     if error is not None:
         results.write_json(error, path / schema.ERROR)
     summary = None
@@ -122,7 +134,8 @@ def write_run(path, *, archive_F, found_at=None, population_F=None, scenario: st
         bc = int(np.argmin(np.linalg.norm(ok / np.where(ok.max(0) > 0, ok.max(0), 1.0), axis=1))) if len(ok) else 0
         summary = {
             "seed": seed, "experiment": "synthetic", "scenario": scenario, "robot": robot,
-            "algorithm": algorithm, "operators": operators, "backend": backend, "evaluator": "numba",
+            "algorithm": algorithm, "operators": operators, "backend": backend,
+            "evaluator": str(cfg.get("evaluator", "numba")),   # as its config says (a run's labels are checked)
             "pop_size": pop_size, "n_gen": n_gen, "n_evals": n_evals,
             "final_hv": hypervolume(P[finite], href) if finite.any() and finite.sum() <= 150 else 0.5,
             "final_archive_hv": hypervolume(ok, href) if 0 < len(ok) <= 150 else 0.5, "final_archive_hv_se": 0.0,
