@@ -359,6 +359,7 @@ def main(argv: list[str] | None = None) -> None:
             return
     yes = "--yes" in args
     args = [a for a in args if a != "--yes"]
+    extra: list[str] = []   # what the pre-flight adds (the time-stamped folder it made)
     try:
         inspect_only = bool(_NO_VALIDATION & set(args))
         args = rewrite_ranges(plain_group_choices(args), multirun=not inspect_only)
@@ -406,7 +407,9 @@ def main(argv: list[str] | None = None) -> None:
         # a sweep that Hydra ended early (a job failed: no on_multirun_end) still ends with its job table
         print_pending_table()
     if interrupted:
-        print("puma_bench: interrupted (Ctrl-C): finished jobs are kept; the same command resumes the rest",
+        where = next((e.split("=", 1)[1].strip("'") for e in extra if e.startswith("hydra.sweep.dir=")), None)
+        print("puma_bench: interrupted (Ctrl-C): finished jobs are kept"
+              + (f"; resume the rest with the same command and hydra.sweep.dir={where}" if where else ""),
               file=sys.stderr)
         raise SystemExit(130)
     if missing_outputs:   # every job ran, but the sweep's report or merge was not made (said above): not a success

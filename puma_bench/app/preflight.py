@@ -17,6 +17,7 @@ from hydra.core.override_parser.types import ChoiceSweep, RangeSweep
 from omegaconf import OmegaConf
 
 from puma_bench.core.paths import conf_dir, load_group
+from puma_bench.report.manifest import check as check_output
 from puma_bench.run.results import remove_stale_tmp
 
 from .callbacks import report_question
@@ -104,6 +105,9 @@ def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], F
             from .study import study_question  # after Hydra's plugin scan (tests/test_layers.py, DEFERRED)
 
             study_question(question)
+            report = (cfg.get("study") or {}).get("report")
+            if report:   # before hours of runs: a report path it may write (report.manifest)
+                check_output(Path(str(report)))
     if multirun:
         check_launcher(hydra_cfg)
         sweeper = OmegaConf.to_container(hydra_cfg.sweeper, resolve=False)

@@ -31,6 +31,7 @@ from puma_bench.core.settings import REPORT, STUDY, ConfigError, check, parse_le
 from puma_bench.model.scenario import load_scenario
 from puma_bench.model.stable_gains import contains
 from puma_bench.problem.problem import decode, evaluate, hv_reference, reference_gains, variable_box
+from puma_bench.report.manifest import check as check_output
 
 from .callbacks import report_question
 from .compose_cache import install
@@ -203,11 +204,19 @@ class StudyOutputs(Callback):
         sweep = Path(config.hydra.sweep.dir)
         block = OmegaConf.to_container(config.get("study") or {}, resolve=True)
         out = Path(block.get("report") or sweep / "report.md")
-        print(f"report: {write_study_report([sweep], out, block, self.question)}")
+        try:
+            print(f"report: {write_study_report([sweep], out, block, self.question)}")
+        except ConfigError as err:   # the runs are kept: the report alone is `python -m puma_bench.study`
+            print(f"puma_bench: error: no study report: {err} (every run is there: python -m puma_bench.study "
+                  f"{sweep} --out <file.md>)", file=sys.stderr)
+            return
         # the wall up to here: the runs and the report; the kernel is timed after it, not inside it
         wall = time.perf_counter() - self._start[1]
-        runs, counts = simulated(sweep, self._start[0])
-        print(clock_line(wall, runs, counts), flush=True)
+        try:
+            runs, counts = simulated(sweep, self._start[0])
+            print(clock_line(wall, runs, counts), flush=True)
+        except (OSError, ValueError, KeyError) as err:   # a measurement, never the study's failure
+            print(f"study: {wall / 60:.1f} min wall; the kernel's speed beside it was not measured ({err})")
 
 
 #: entry-point group of the app's Hydra plugins (pyproject.toml): classes of the ``hydra_plugins``
@@ -292,6 +301,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"puma_bench.study: error: {err}", file=sys.stderr)
         return 2
     out = Path(a.out or block["report"] or sweep / "report.md")
+    try:
+        check_output(out)
+    except ConfigError as err:
+        print(f"puma_bench.study: error: {err}", file=sys.stderr)
+        return 2
     command = "python -m puma_bench.study " + " ".join([str(sweep), "--out", str(out)]
                                                         + [f"--baseline {b}" for b in (a.baseline or [])])
     report = write_study_report([sweep], out, block, question, command=command)

@@ -7,9 +7,11 @@ wrote. It is written before the first of them, marked open (a report killed half
 wrote: an open manifest owns every figure in the folder), and again at the end with what was written.
 
 * :func:`check` (before anything is read or written): one line, :class:`ReportOutputError`, when ``--out``
-  is not a ``.md`` path, when ``<stem>_files/`` exists without a manifest (a folder of the user's) or holds
-  a file its closed manifest does not list, or when a file next to it that a report could write
-  (``<stem>.md``, ``<stem>.csv``, ``<stem>_*.md``, ``<stem>_*.csv``) exists and is not in the manifest.
+  is not a ``.md`` path, when ``<stem>_files/`` exists without this report's manifest (a folder of the
+  user's, or another report's) or holds a file its closed manifest does not list, or when a file the report
+  writes next to it (``<stem>.md``, ``<stem>.csv``, ``<stem>_tests.csv``, ...; :data:`FIXED`) exists and is
+  not in the manifest. A report made before manifests existed (its ``.md`` says ``by puma_bench.report``)
+  is its own previous output.
 * :func:`claim` (once the report knows its file names, before it writes): the same check, then the open
   manifest with the previous report's names and the new ones; the previous report's figures are removed.
 * :func:`finish` (after the last write): the previous report's files that this one did not rewrite are
@@ -18,7 +20,6 @@ wrote: an open manifest owns every figure in the folder), and again at the end w
 
 from __future__ import annotations
 
-import glob
 import json
 from pathlib import Path
 
@@ -38,12 +39,33 @@ def files_dir(out: Path) -> Path:
 
 
 def _read(out: Path) -> dict:
+    """The manifest of the report ``out`` (one made for another report name is not this one's: empty)."""
     try:
         data = json.loads((files_dir(out) / MANIFEST).read_text())
+        if data.get("report") != out.name:
+            raise ValueError("another report's manifest")
         names = {k: {n for n in data[k] if isinstance(n, str) and "/" not in n} for k in ("files", "figures")}
         return {**names, "open": bool(data.get("open", False))}
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
         return {"files": set(), "figures": set(), "open": False}
+
+
+def _marked(out: Path) -> bool:
+    """The figure folder holds this report's manifest (made for ``out.name``)."""
+    try:
+        return json.loads((files_dir(out) / MANIFEST).read_text()).get("report") == out.name
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def _legacy(out: Path) -> bool:
+    """A report written before manifests existed: ``<stem>.md`` made by ``puma_bench.report`` (its own line)
+    beside a figure folder without a manifest. Its files are the report's own, once."""
+    try:
+        head = out.read_text(errors="replace")[:2000]
+    except OSError:
+        return False
+    return not (files_dir(out) / MANIFEST).exists() and "by `puma_bench.report`" in head
 
 
 def owned(out: Path) -> set[str]:
@@ -59,31 +81,37 @@ def _foreign_figures(out: Path) -> list[Path]:
     return sorted(p for p in d.iterdir() if p.name != MANIFEST and p.name not in m["figures"])
 
 
-def _candidates(out: Path) -> list[Path]:
-    """Existing files next to ``out`` with a name a report of this stem writes."""
-    stem = glob.escape(out.stem)
-    names = {out.name, f"{out.stem}.csv"}
-    found = {p for pat in (f"{stem}_*.md", f"{stem}_*.csv") for p in out.parent.glob(pat)}
-    found |= {out.parent / n for n in names if (out.parent / n).exists()}
-    return sorted(p for p in found if p.is_file() or p.is_symlink())
+#: the names next to ``<stem>.md`` that every report may write, by suffix (the per-problem and appendix pages
+#: are known once its runs are read: :func:`claim` checks them)
+FIXED = (".md", ".csv", "_tests.csv", "_random_tests.csv", "_baselines.csv", "_commands.md", "_suite.md",
+         "_validity.md")
 
 
-def check(out: Path) -> None:
-    """ReportOutputError unless ``out`` may be written (see the module doc); nothing is written."""
+def _existing(out: Path, names) -> list[Path]:
+    """The files among ``names`` (next to ``out``) that exist."""
+    return [out.parent / n for n in sorted(set(names)) if (out.parent / n).is_file() or (out.parent / n).is_symlink()]
+
+
+def check(out: Path, names=None) -> None:
+    """ReportOutputError unless ``out`` may be written (see the module doc); nothing is written. ``names``: the
+    files the report will write next to ``out`` (default: :data:`FIXED`, the ones every report writes)."""
     out = Path(out)
     if out.suffix != ".md":
         raise ReportOutputError(f"--out {out}: the report is a markdown file, give a path ending in .md "
                                 f"(e.g. {out.with_suffix('.md')})")
     d = files_dir(out)
-    marked = (d / MANIFEST).is_file()
     if d.exists() and not d.is_dir():
         raise ReportOutputError(f"--out {out}: {d} is a file, where the report keeps its figures; choose another "
                                 "--out")
-    if d.is_dir() and not marked and any(d.iterdir()):
-        raise ReportOutputError(f"--out {out}: {d} exists and is not a report's figure folder (it has no {MANIFEST});"
-                                " choose another --out, or move the folder")
-    mine = owned(out) if marked else set()
-    foreign = [p for p in _candidates(out) if p.name not in mine] + (_foreign_figures(out) if marked else [])
+    names = [out.stem + s for s in FIXED] if names is None else list(names)
+    if _legacy(out):   # its previous report, from before manifests: all of it is the report's
+        return
+    marked = _marked(out)
+    if d.is_dir() and not marked and any(p.name != MANIFEST for p in d.iterdir()):
+        raise ReportOutputError(f"--out {out}: {d} exists and is not this report's figure folder (it has no "
+                                f"manifest {MANIFEST} for {out.name}); choose another --out, or move the folder")
+    mine = owned(out)
+    foreign = [p for p in _existing(out, names) if p.name not in mine] + (_foreign_figures(out) if marked else [])
     if foreign:
         shown = ", ".join(str(p) for p in foreign[:3]) + (", ..." if len(foreign) > 3 else "")
         raise ReportOutputError(f"--out {out}: {shown} exist(s) and was not written by a report there (not in "
@@ -98,12 +126,17 @@ def _write(out: Path, names: set[str], figures: set[str], is_open: bool) -> None
 
 
 def claim(out: Path, names: list[str]) -> set[str]:
-    """Check ``out`` again, then record the previous report's names and ``names`` (what this one writes next
-    to ``out``) in the manifest and remove the previous figures; returns the previous names."""
+    """Check ``out`` again with ``names`` (what this report writes next to it), then record the previous
+    report's names and ``names`` in an open manifest and remove the previous figures; returns the previous
+    names."""
     out = Path(out)
-    check(out)
-    m = _read(out)
+    check(out, names)
     d = files_dir(out)
+    if _legacy(out):   # the previous report's own files, as far as this one knows them (it wrote PNGs only)
+        m = {"files": {p.name for p in _existing(out, names)}, "figures": {p.name for p in d.glob("*.png")},
+             "open": False}
+    else:
+        m = _read(out)
     figures = m["figures"] | ({p.name for p in d.iterdir() if p.name != MANIFEST} if m["open"] and d.is_dir()
                               else set())
     _write(out, m["files"] | set(names), figures, True)

@@ -140,7 +140,7 @@ def file_record(path: Path) -> dict[str, Any]:
 
 def verify_files(run_dir: Path, summary: dict[str, Any]) -> str | None:
     """None if every file listed in ``summary["files"]`` has its recorded size and SHA-256, else the
-    first mismatch in words (a summary from before checksums were recorded lists none: None)."""
+    first mismatch in words (a summary without the list is corrupt: :func:`run_status`)."""
     files = summary.get("files")
     if files is None:
         return None
@@ -353,7 +353,8 @@ def _verify(run_dir: Path) -> tuple[str, str, dict | None]:
 
 #: summary labels and where the run's own config (.hydra/config.yaml) holds them
 _LABELS = (("seed", ("seed",)), ("pop_size", ("pop_size",)), ("n_gen", ("n_gen",)), ("evaluator", ("evaluator",)),
-           ("operators", ("operators", "name")), ("algorithm", ("algorithm", "name")), ("backend", ("backend", "name")))
+           ("operators", ("operators", "name")), ("algorithm", ("algorithm", "name")))   # (not backend: a plugin's
+# class may name itself other than its entry point, conf/backend/<entry point>.yaml)
 
 
 def _labels_differ(run_dir: Path, summary: dict[str, Any]) -> str | None:

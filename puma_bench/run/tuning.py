@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -191,7 +192,12 @@ class RunRecorder:
                        "operators": str(operators), "backend": str(backend), "evaluator": problem.evaluator}
         own_run_folder(self.run_dir)   # before anything is written: never a folder or file of the user's
         self._lock = FolderLock(self.run_dir, "recorder").acquire()   # one writer at a time, until finish()
-        results.clear_partial(self.run_dir)
+        weakref.finalize(self, self._lock.release)   # a recorder dropped unfinished frees its folder too
+        try:
+            results.clear_partial(self.run_dir)
+        except BaseException:
+            self._lock.release()
+            raise
         mc = yaml.safe_load((conf_dir() / "config.yaml").read_text())["archive_mc_samples"]   # the app's default
         # the archive's Monte Carlo points from their own stream, as in the app
         self._observer = RunObserver(problem.scenario, 0, np.random.default_rng([int(seed), 0x0A4C]), int(mc), [],
@@ -240,8 +246,14 @@ class RunRecorder:
             self.close()
 
     def close(self) -> None:
-        """Release the folder (finish() does; a recorder left unfinished holds it until its process ends)."""
+        """Release the folder (finish() does, and so does dropping the recorder)."""
         self._lock.release()
+
+    def __enter__(self) -> RunRecorder:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def _write(self, command: str) -> dict[str, Any]:
         from puma_bench.indicators.pareto import nondominated_mask

@@ -45,7 +45,7 @@ def test_a_users_files_are_never_touched_and_the_reports_own_are_replaced(tmp_pa
     (notes / "thesis.csv").write_text("my,data\n1,2\n")
     (notes / "data.csv").write_text("x\n1\n")
     before = digest(notes)
-    for out, says in ((notes / "thesis.md", "thesis_files exists and is not a report's figure folder"),
+    for out, says in ((notes / "thesis.md", "thesis_files exists and is not this report's figure folder"),
                       (notes / "data.csv", "give a path ending in .md")):
         res = report(sweep, out)
         lines = res.stderr.strip().splitlines()
@@ -66,18 +66,35 @@ def test_a_users_files_are_never_touched_and_the_reports_own_are_replaced(tmp_pa
     assert m["open"] is False and {"r.md", "r.csv", "r_tests.csv", "r_commands.md"} <= set(m["files"])
     assert set(m["figures"]) == {p.name for p in (tmp_path / "rep" / "r_files").glob("*.png")} != set()
     assert set(m["files"]) == {p.name for p in (tmp_path / "rep").iterdir() if p.is_file()}
+    # a report made before manifests (its .md says so, no manifest): its own previous output, replaced
+    (tmp_path / "rep" / "r_files" / MANIFEST).unlink()
+    assert report(sweep, out).returncode == 0 and (tmp_path / "rep" / "r_files" / MANIFEST).is_file()
     assert report(sweep, out).returncode == 0
-    (tmp_path / "rep" / "r_notes.md").write_text("mine")
+    (tmp_path / "rep" / "r_suite.md").write_text("mine")     # a name a report writes, not this one's yet
     (tmp_path / "rep" / "r_files" / "mine.png").write_bytes(b"mine")
+    (tmp_path / "rep" / "r_notes.md").write_text("mine")     # a name no report writes: never in the way
     before = digest(tmp_path / "rep")
     res = report(sweep, out)
-    assert res.returncode == 2 and "r_notes.md" in res.stderr and "mine.png" in res.stderr, res.stderr
-    assert digest(tmp_path / "rep") == before
+    assert res.returncode == 2 and "r_suite.md" in res.stderr and "mine.png" in res.stderr, res.stderr
+    assert "r_notes.md" not in res.stderr and digest(tmp_path / "rep") == before
+    # another report beside it whose name starts with this one's: no obstacle, and not touched
+    other = report(sweep, tmp_path / "rep" / "r_seed.md")
+    assert other.returncode == 0, other.stderr
     # a report killed half-way leaves an open manifest: the next one owns and replaces what it wrote
-    (tmp_path / "rep" / "r_notes.md").unlink()
+    (tmp_path / "rep" / "r_suite.md").unlink()
     (tmp_path / "rep" / "r_files" / "mine.png").unlink()
     m["open"] = True
     (tmp_path / "rep" / "r_files" / MANIFEST).write_text(json.dumps(m))
     (tmp_path / "rep" / "r_files" / "half_written.png").write_bytes(b"")
+    seed_files = digest(tmp_path / "rep" / "r_seed_files")
     assert report(sweep, out).returncode == 0
     assert not (tmp_path / "rep" / "r_files" / "half_written.png").exists()
+    assert (tmp_path / "rep" / "r_notes.md").read_text() == "mine" and (tmp_path / "rep" / "r_seed.md").is_file()
+    assert digest(tmp_path / "rep" / "r_seed_files") == seed_files
+    # another report's manifest copied beside it is not this report's: its folder is refused, nothing deleted
+    import shutil
+    shutil.copytree(tmp_path / "rep" / "r_files", tmp_path / "rep" / "v2_files")
+    before = digest(tmp_path / "rep")
+    res = report(sweep, tmp_path / "rep" / "v2.md")
+    assert res.returncode == 2 and "v2_files exists and is not this report's figure folder" in res.stderr
+    assert digest(tmp_path / "rep") == before

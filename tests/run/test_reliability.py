@@ -487,8 +487,10 @@ def test_4_ctrl_c_ends_with_the_job_table_and_one_line(tmp_path):
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
-    assert err.strip().splitlines() == ["puma_bench: interrupted (Ctrl-C): finished jobs are kept; the same "
-                                        "command resumes the rest"], err[-2000:]
+    (sweep,) = (tmp_path / "out" / "smoke").iterdir()   # the time-stamped folder it made: named to resume
+    want = ("puma_bench: interrupted (Ctrl-C): finished jobs are kept; resume the rest with the same command and "
+            f"hydra.sweep.dir=out/smoke/{sweep.name}")
+    assert err.strip().splitlines() == [want], err[-2000:]
     assert "job  overrides" in out and "4 job(s)" in out
     time.sleep(1.0)
     with pytest.raises(ProcessLookupError):   # the group is gone: no worker outlived the call
