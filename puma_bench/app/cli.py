@@ -10,6 +10,7 @@ and the allowed range, and exits with status 2.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import re
@@ -38,14 +39,14 @@ from puma_bench.tracking.rerun_tracker import RerunTracker, disable_analytics, i
 
 from . import completion, gathering
 from .callbacks import missing_outputs, print_pending_table, resume_finished
-from .config import ConfigError, validate
+from .config import ConfigError, check_memory, validate
 from .console import job_say, shown, slow_step
 from .searchpath import register as _register_backend_configs
 
 _RANGE = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<a>-?\d+)\.\.(?P<b>-?\d+)$")
 _RANGEISH = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<value>-?\d*\.\.-?\d*)$")
 _NO_VALIDATION = {"--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--shell-completion", "-sc",
-                  "--version", "--config-path", "-cp", "--config-name", "-cn"}
+                  "--version"}
 _CONFIG_DIR = {"--config-dir", "-cd"}   # validated and claimed as any call: the dir joins the search path
 _MULTIRUN = {"-m", "--multirun"}
 
@@ -132,6 +133,18 @@ def check_sweeper(overrides: list[str]) -> None:
                              "algorithm=tpe seed=0..9) to tune with Optuna")
 
 
+def check_hydra_sweeps(overrides: list[str]) -> None:
+    """A sweep of one of Hydra's own keys (``+hydra.sweeper.params.seed=0,1``) is refused in one line, before
+    any folder exists (Hydra refuses it only after the pre-flight made the sweep folder)."""
+    for o in OverridesParser.create().parse_overrides(overrides):
+        key = o.get_key_element().lstrip("+~")
+        if o.is_sweep_override() and key.startswith(("hydra.", "hydra/")):
+            name, value = key.removeprefix("hydra.sweeper.params."), o.input_line.split("=", 1)[1]
+            hint = (f"; to sweep {name}, write {name}={value} or quote the value: "
+                    f"{o.input_line.split('=', 1)[0]}='{value}'" if name != key else "")
+            raise UsageError(f"{o.input_line}: Hydra's own settings cannot be swept{hint}")
+
+
 def _configs_to_check(overrides: list[str]):
     """The configs the call would run, every combination of the swept values (Hydra's and the
     experiment's own ``hydra.sweeper.params``), Hydra's parser expanding each sweep. Hydra composes
@@ -150,7 +163,9 @@ def _configs_to_check(overrides: list[str]):
         for key, value in params.items():
             if key not in sweeps:
                 from_params = True
-                sweeps[key] = list(parser.parse_overrides([f"{key}={value}"])[0].sweep_string_iterator())
+                param = parser.parse_overrides([f"{key}={value}"])[0]
+                sweeps[key] = (list(param.sweep_string_iterator()) if param.is_sweep_override()
+                               else [param.get_value_element_as_str()])
         if not sweeps:
             return
         groups = {k: v for k, v in sweeps.items() if _is_group(k)}
@@ -200,12 +215,16 @@ def check_overrides(overrides: list[str]) -> bool:
     (``hydra.sweeper.params``), i.e. the call is a multirun even without ``-m``."""
     sweeps_itself, arms = False, {}
     for cfg in _configs_to_check(overrides):
+        if "hydra" in cfg:
+            check_hydra_additions(overrides, cfg.hydra)
         plain = OmegaConf.to_container(cfg, resolve=False)
         hydra_cfg = plain.pop("hydra", None)
         if hydra_cfg is not None:
             sweeps_itself = bool((hydra_cfg.get("sweeper") or {}).get("params"))
             arms = (hydra_cfg.get("sweeper") or {}).get("arms") or {}
-        validate(to_plain(OmegaConf.create(plain)))
+        job = to_plain(OmegaConf.create(plain))
+        validate(job)
+        check_memory(job)
     if arms:   # the study sweeper (puma_bench.app.study): every arm's configs too
         from .study import arm_overrides  # after Hydra's plugin scan (tests/test_layers.py, DEFERRED)
 
@@ -217,6 +236,53 @@ def check_overrides(overrides: list[str]) -> bool:
     return sweeps_itself
 
 
+def check_hydra_additions(overrides: list[str], hydra_cfg: DictConfig) -> None:
+    """``+hydra.KEY=...`` may add to Hydra's open maps (``hydra.sweeper.params``, ``hydra.job.env_set``,
+    ``hydra.callbacks``), not a key to one of its fixed sections: Hydra would store it and nothing would read
+    it (``+hydra.foo=1``). ConfigError naming the key and the section's keys."""
+    for o in OverridesParser.create().parse_overrides(overrides):
+        key = o.get_key_element()
+        if not key.startswith("+hydra.") or key.startswith("++"):
+            continue
+        path = key[len("+hydra."):].split(".")
+        node = hydra_cfg
+        for part in path[:-1]:
+            node = node.get(part) if isinstance(node, DictConfig) else None
+        if not isinstance(node, DictConfig):
+            continue   # Hydra says what is wrong with it
+        kind = OmegaConf.get_type(node)   # the node composed with the addition: its dataclass says what it holds
+        if dataclasses.is_dataclass(kind) and path[-1] not in (fields := {f.name for f in dataclasses.fields(kind)}):
+            parent = ".".join(["hydra", *path[:-1]])
+            raise ConfigError(f"unknown key 'hydra.{'.'.join(path)}' (added with +): {parent} has no such key and "
+                              f"nothing would read it; allowed: {', '.join(sorted(fields))}")
+
+
+def check_config_flags(args: list[str]) -> None:
+    """``--config-path`` / ``--config-name`` replace the suite's own config (conf/config.yaml), which every run
+    and its validation need: refused in one line (``--config-dir DIR`` adds a user's configs, validated)."""
+    for a in args:
+        flag = a.partition("=")[0]
+        if flag in ("--config-path", "-cp", "--config-name", "-cn"):
+            raise UsageError(f"{flag}: puma_bench runs its own config (conf/config.yaml); add your own experiments "
+                             "and groups with --config-dir DIR, which is validated like any call")
+
+
+_NOT_SWEPT = re.compile(r"Could not override 'hydra\.sweeper\.params\.(?P<key>[^']+)'")
+
+
+def explain(err: Exception, overrides: list[str]) -> str:
+    """The one line for a validation error: Hydra's own, but where its hint would lead astray."""
+    text = " ".join(str(err).split())
+    m = _NOT_SWEPT.search(text)
+    if m:   # Hydra's hint (+hydra.sweeper.params.KEY=0) drops the sweep and fails next
+        key = m["key"]
+        given = f"hydra.sweeper.params.{key}="
+        value = next((o.split("=", 1)[1] for o in overrides if o.lstrip("+").startswith(given)), "a,b")
+        return (f"hydra.sweeper.params.{key}: this experiment sweeps no {key} by itself, so there is nothing to "
+                f"replace; sweep it directly: {key}={value} (quoted in a shell), or {key}=a..b for a range")
+    return text
+
+
 def _task(cfg: DictConfig) -> float | None:
     from .folders import FolderError, FolderLock
 
@@ -224,12 +290,19 @@ def _task(cfg: DictConfig) -> float | None:
     if "joblib" in str(hc.launcher.get("_target_", "")):
         die_with_parent()   # a local worker; a Slurm job outlives the submitting process by design
     run_dir = Path(hc.runtime.output_dir)
+    if hc.mode == RunMode.MULTIRUN and not run_dir.resolve().is_relative_to(Path(hc.sweep.dir).resolve()):
+        # a swept value can put ".." into the subdir (${hydra.job.override_dirname}): never a folder outside
+        print(f"puma_bench: error: job folder {run_dir} is outside hydra.sweep.dir={hc.sweep.dir}; a swept value "
+              "may not hold '..' or '/'", file=sys.stderr)
+        raise SystemExit(2)
+    # a single run's folder was locked by the pre-flight before Hydra wrote into it: this process holds it
+    own = next((h for h in _HELD if h is not None and h.folder.resolve() == run_dir.resolve()), None)
     try:
-        lock = FolderLock(run_dir, "run").acquire()
+        lock = own or FolderLock(run_dir, "run").acquire()
     except FolderError as err:
         print(f"puma_bench: error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
-    held = True
+    held = own is None
     try:
         job = _prepare(cfg, hc, run_dir)
         if not isinstance(job, Job):
@@ -320,7 +393,7 @@ class Job:
 _app = hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="config")(_task)
 
 
-_HELD = []   # the sweep folder's lock, held until the process exits
+_HELD = []   # the call's folder lock (a sweep's, or a single run's), held until the process exits
 
 
 def config_dir_overrides(args: list[str]) -> tuple[list[str], list[str]]:
@@ -361,11 +434,13 @@ def main(argv: list[str] | None = None) -> None:
     args = [a for a in args if a != "--yes"]
     extra: list[str] = []   # what the pre-flight adds (the time-stamped folder it made)
     try:
+        check_config_flags(args)
         inspect_only = bool(_NO_VALIDATION & set(args))
         args = rewrite_ranges(plain_group_choices(args), multirun=not inspect_only)
         plain, searchpath = config_dir_overrides(args)
         overrides = [a for a in plain if not a.startswith("-") and (not inspect_only or "=" in a)] + searchpath
         check_sweeper(overrides)
+        check_hydra_sweeps(overrides)
         if inspect_only and is_sweep(overrides) and not _MULTIRUN & set(args):
             raise UsageError("a sweep (a,b or a..b) makes several configs, but --cfg / --info / --help show "
                              "one config: give a single value")
@@ -387,8 +462,11 @@ def main(argv: list[str] | None = None) -> None:
             mark_parent()   # workers of this call exit if this process dies (puma_bench.core.lifecycle)
     except (UsageError, ConfigError, HydraException, OmegaConfBaseException) as err:
         # ours name the key; Hydra's name the unknown group option / key or the parse error
-        print(f"puma_bench: error: {' '.join(str(err).split())}", file=sys.stderr)
+        print(f"puma_bench: error: {explain(err, args)}", file=sys.stderr)
         raise SystemExit(2) from None
+    except KeyboardInterrupt:   # Ctrl-C while the configs are checked: no job has started
+        print("puma_bench: interrupted (Ctrl-C) before any job started: nothing was run", file=sys.stderr)
+        raise SystemExit(130) from None
     if not inspect_only:
         disable_analytics()   # rerun 0.41 reads ~/.config/rerun/analytics.json; only once the call is valid
     if _MULTIRUN & set(args):  # argparse takes no flag between overrides: put it first

@@ -9,6 +9,7 @@ anything runs, writes or compiles.
 from __future__ import annotations
 
 import functools
+import resource
 from collections.abc import Mapping
 from typing import Any
 
@@ -94,3 +95,40 @@ def validate(cfg: Mapping[str, Any]) -> None:
         raise
     except ValueError as err:
         raise ConfigError(str(err)) from None
+
+
+#: the memory a run takes, measured (``/usr/bin/time -f %M``, smoke experiment, n_gen 2): a process of the
+#: suite (Python, numpy, pymoo, numba, the kernel) ~ 0.42 GB; each individual of the population (pymoo's
+#: objects, the kernel's batch arrays, the offspring) ~ 11.5 KB; each Monte-Carlo sample of the archive HV
+#: (points, mask, their temporaries) ~ 111 B. Rounded up, a call that needs more than is free is refused.
+MEMORY_BASE_B, MEMORY_PER_INDIVIDUAL_B, MEMORY_PER_MC_SAMPLE_B = 0.45e9, 12e3, 112.0
+
+
+def memory_needed(cfg: Mapping[str, Any]) -> float:
+    """Bytes a run of ``cfg`` needs at its peak (the measured sizes above)."""
+    return (MEMORY_BASE_B + MEMORY_PER_INDIVIDUAL_B * float(cfg.get("pop_size") or 0)
+            + MEMORY_PER_MC_SAMPLE_B * float(cfg.get("archive_mc_samples") or 0))
+
+
+def memory_free() -> float:
+    """Bytes a new process may take: the kernel's MemAvailable, capped by this process's address-space limit."""
+    free = float("inf")
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    free = float(line.split()[1]) * 1024
+    except OSError:
+        pass
+    soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    return min(free, float(soft)) if soft != resource.RLIM_INFINITY else free
+
+
+def check_memory(cfg: Mapping[str, Any], free: float | None = None) -> None:
+    """ConfigError, before any folder exists, when the run would need more memory than is free: a
+    ``MemoryError`` traceback half-way through a run says less and leaves a failed folder."""
+    need, free = memory_needed(cfg), memory_free() if free is None else free
+    if need > free:
+        raise ConfigError(f"pop_size={cfg.get('pop_size')} with archive_mc_samples={cfg.get('archive_mc_samples')} "
+                          f"needs about {need / 2**30:.1f} GiB of memory, more than the {free / 2**30:.1f} GiB free "
+                          "here: lower pop_size or archive_mc_samples")

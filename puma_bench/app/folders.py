@@ -23,12 +23,14 @@ from puma_bench.tracking.rerun_setup import best_path
 JOB_LOG = "puma_bench.log"
 _RUN_OWN = {".hydra", LOCK, JOB_LOG, *schema.TABLES, schema.SUMMARY, schema.ERROR}
 _SWEEP_MARK = "multirun.yaml"
+#: the sweep's call (overrides, config files' digest), written when it claims its folder (app.preflight)
+CALL = ".sweep_call.json"
 
 
 def foreign_entries(folder: Path, kind: str, recording: str = "run.rrd") -> list[str]:
     """Names in ``folder`` that show it is not the suite's own ``kind`` ("run" or "sweep") output."""
     folder = Path(folder)
-    names = sorted(p.name for p in folder.iterdir() if p.name != LOCK and not p.name.endswith(TMP_SUFFIX))
+    names = sorted(p.name for p in folder.iterdir() if p.name not in (LOCK, CALL) and not p.name.endswith(TMP_SUFFIX))
     if not names:
         return []
     if kind == "sweep":
@@ -68,4 +70,4 @@ def create_unique(folder: Path) -> Path:
     raise FolderError(f"no free folder name next to {folder}")
 
 
-__all__ = ["JOB_LOG", "LOCK", "FolderError", "FolderLock", "check_target", "create_unique", "foreign_entries"]
+__all__ = ["CALL", "JOB_LOG", "LOCK", "FolderError", "FolderLock", "check_target", "create_unique", "foreign_entries"]

@@ -16,13 +16,14 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import ChoiceSweep, RangeSweep
 from omegaconf import OmegaConf
 
-from puma_bench.core.paths import conf_dir, load_group
+from puma_bench.core.paths import conf_dir, load_group, to_plain
 from puma_bench.report.manifest import check as check_output
+from puma_bench.run import results
 from puma_bench.run.results import remove_stale_tmp
 
-from .callbacks import report_question
+from .callbacks import conf_digest, report_question
 from .config import ConfigError
-from .folders import FolderError, FolderLock, check_target, create_unique
+from .folders import CALL, FolderError, FolderLock, check_target, create_unique
 
 
 def _n_values(override) -> int:
@@ -131,14 +132,63 @@ def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], F
             extra.append(f"{key}={_quote(folder)}")
         else:
             check_target(folder, "sweep" if multirun else "run", key, recording)
-        if not multirun:
-            return extra, None
-        lock = FolderLock(folder, "sweep").acquire()
+        # held before Hydra writes anything (its .hydra/): a second call on the folder is refused untouched
+        lock = FolderLock(folder, "sweep" if multirun else "run").acquire()
+        if multirun:
+            check_sweep_call(folder, overrides, key)
+        else:
+            check_run_config(folder, cfg, key)
     except OSError as err:   # e.g. under /proc, a file on the way, no permission: one line, nothing written
         raise FolderError(f"{key}={folder}: cannot make or write this folder ({err.strerror or err}); choose "
                           "another") from None
+    except FolderError:
+        if "lock" in locals():
+            lock.release()
+        raise
     remove_stale_tmp(folder)
     return extra, lock
+
+
+def check_run_config(folder: Path, cfg, key: str) -> None:
+    """FolderError if ``folder`` holds a complete run of another config: a second single run into an
+    occupied ``hydra.run.dir`` would replace it (a run of the same config is skipped, one of ours that did not
+    finish is recomputed)."""
+    done = results.read_summary(folder) if (folder / results.SUMMARY).is_file() else None
+    if done is None:
+        return
+    plain = OmegaConf.to_container(cfg, resolve=False)
+    plain.pop("hydra", None)
+    if done.get("config_digest") != results.config_digest(to_plain(OmegaConf.create(plain))):
+        labels = ", ".join(f"{k}={done[k]}" for k in ("experiment", "operators", "seed") if k in done)
+        raise FolderError(f"{key}={folder} holds a complete run of another config ({labels}); choose a new "
+                          "folder (a run is never overwritten)")
+
+
+def _call_of(overrides: list[str]) -> list[str]:
+    """What makes a sweep's jobs: its overrides but how and where it runs (launcher, sweep folder, mode)."""
+    skip = ("hydra/launcher=", "hydra.launcher.", "hydra.sweep.dir=", "hydra.mode=")
+    return sorted(o for o in overrides if not o.startswith("-") and not o.lstrip("+~").startswith(skip))
+
+
+def check_sweep_call(folder: Path, overrides: list[str], key: str) -> None:
+    """FolderError if the sweep folder holds complete runs of another call (other overrides, or other config
+    files): its job folders are named by job number, so the jobs of this call would be written over them.
+    Otherwise the call is recorded in ``<folder>/.sweep_call.json`` for the next one to compare."""
+    call = {"overrides": _call_of(overrides), "conf": conf_digest()}
+    try:
+        before = results.read_json(folder / CALL)
+    except (OSError, ValueError):
+        before = None
+    if before is not None and before != call:
+        complete = [d for d in results.find_runs([folder]) if (d / results.SUMMARY).is_file()]
+        if complete:
+            what = ("other config files" if before.get("overrides") == call["overrides"] else
+                    "the overrides " + " ".join(before.get("overrides") or []))
+            raise FolderError(f"{key}={folder} holds {len(complete)} complete run(s) of another sweep (made with "
+                              f"{what}); resume it as it was called, or choose a new folder (a run is never "
+                              "overwritten)")
+    if before != call:
+        results.write_json(call, folder / CALL)
 
 
 def check_subdir(subdir: str, n_jobs: int) -> None:

@@ -25,6 +25,7 @@ from scipy import stats
 
 from puma_bench.core.cores import available_cores
 from puma_bench.core.lifecycle import fork_is_safe, watch_parent
+from puma_bench.run.results import write_atomic
 
 from . import analysis as an
 
@@ -47,7 +48,7 @@ def _save(fig: Figure, path: Path) -> Path:
         fig.set_size_inches(MAX_WIDTH_IN, h)
     active = _POOL.get()
     if active is None:
-        fig.savefig(path, dpi=DPI, bbox_inches="tight")
+        _write(fig, path)
     else:   # pickled here, before anything has drawn it; the caller may go on with the next figure
         executor, futures = active
         futures.append(executor.submit(_draw, pickle.dumps(fig), path))
@@ -57,9 +58,17 @@ def _save(fig: Figure, path: Path) -> Path:
 save_figure = _save   # for the report's other figure modules (grid): drawn by the same workers
 
 
+def _write(fig: Figure, path: Path) -> None:
+    """Draw ``fig`` into ``path`` through a temporary name (a killed report never leaves half a PNG, nor an
+    earlier report's figure removed before its replacement is whole)."""
+    path = Path(path)
+    write_atomic(path, lambda tmp: fig.savefig(tmp, format=path.suffix.lstrip(".") or "png", dpi=DPI,
+                                               bbox_inches="tight"))
+
+
 def _draw(blob: bytes, path: Path) -> None:
     """In a figure worker: the pickled figure, drawn and written to ``path``."""
-    pickle.loads(blob).savefig(path, dpi=DPI, bbox_inches="tight")
+    _write(pickle.loads(blob), path)
 
 
 def figure_workers(cores: int | None = None) -> int:

@@ -13,14 +13,17 @@ wrote: an open manifest owns every figure in the folder), and again at the end w
   not in the manifest. A report made before manifests existed (its ``.md`` says ``by puma_bench.report``)
   is its own previous output.
 * :func:`claim` (once the report knows its file names, before it writes): the same check, then the open
-  manifest with the previous report's names and the new ones; the previous report's figures are removed.
-* :func:`finish` (after the last write): the previous report's files that this one did not rewrite are
-  removed (only names its manifest lists), and the manifest is rewritten with this report's names.
+  manifest with the previous report's names and the new ones. Every file is then written to a temporary
+  name and renamed (:func:`puma_bench.run.results.write_atomic`), so a report killed half-way leaves the
+  previous one whole.
+* :func:`finish` (after the last write): the previous report's files and figures that this one did not
+  rewrite are removed (only names its manifest lists), and the manifest is rewritten with this report's names.
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 from puma_bench.core.settings import ConfigError
@@ -125,10 +128,19 @@ def _write(out: Path, names: set[str], figures: set[str], is_open: bool) -> None
                d / MANIFEST)
 
 
-def claim(out: Path, names: list[str]) -> set[str]:
+@dataclass(frozen=True)
+class Claimed:
+    """What the previous report there owned: its file names next to ``<stem>.md`` and its figures with their
+    inode numbers (a figure the new report rewrites is renamed over the old one: a new inode)."""
+
+    files: set[str]
+    figures: dict[str, int]
+
+
+def claim(out: Path, names: list[str]) -> Claimed:
     """Check ``out`` again with ``names`` (what this report writes next to it), then record the previous
-    report's names and ``names`` in an open manifest and remove the previous figures; returns the previous
-    names."""
+    report's names and ``names`` in an open manifest. Nothing is removed yet: every file is written under a
+    temporary name and renamed, so a report killed half-way leaves the previous one whole."""
     out = Path(out)
     check(out, names)
     d = files_dir(out)
@@ -140,16 +152,26 @@ def claim(out: Path, names: list[str]) -> set[str]:
     figures = m["figures"] | ({p.name for p in d.iterdir() if p.name != MANIFEST} if m["open"] and d.is_dir()
                               else set())
     _write(out, m["files"] | set(names), figures, True)
-    for name in figures:   # the previous report's figures (check() refused any other file in the folder)
-        (d / name).unlink(missing_ok=True)
-    return m["files"]
+    inodes = {}
+    for name in figures:
+        try:
+            inodes[name] = (d / name).stat().st_ino
+        except OSError:
+            pass
+    return Claimed(m["files"], inodes)
 
 
-def finish(out: Path, prev: set[str], names: list[str]) -> None:
-    """Remove the previous report's files that this one did not write (only names the manifest lists),
-    then record this report's ``names``."""
+def finish(out: Path, prev: Claimed, names: list[str]) -> None:
+    """Remove the previous report's files that this one did not write (only names the manifest lists, and
+    figures it did not rename over), then record this report's ``names``."""
     out = Path(out)
-    for name in sorted(prev - set(names)):
+    for name in sorted(prev.files - set(names)):
         (out.parent / name).unlink(missing_ok=True)
     d = files_dir(out)
+    for name, ino in prev.figures.items():
+        try:
+            if (d / name).stat().st_ino == ino:   # not rewritten by this report: the previous one's
+                (d / name).unlink()
+        except OSError:
+            pass
     _write(out, set(names), {p.name for p in d.iterdir() if p.name != MANIFEST and p.is_file()}, False)

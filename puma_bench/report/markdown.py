@@ -11,6 +11,7 @@ from pathlib import Path
 import pandas as pd
 
 from puma_bench.core.provenance import git_commit
+from puma_bench.run.results import write_csv, write_text
 
 from . import analysis as an
 from . import comparisons as cp
@@ -143,20 +144,20 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
 
         for suffix, (what, text) in (appendix or {}).items():
             name = f"{out.stem}_{file_slug(suffix)}.md"
-            (out.parent / name).write_text(f"Back to [the report]({out.name}).\n\n{text}\n")
+            write_text(f"Back to [the report]({out.name}).\n\n{text}\n", out.parent / name)
             appendices.append((name, what))
         for sec in sections:   # the per-problem detail: an appendix each
             name = f"{out.stem}_{sec.slug}.md"
-            (out.parent / name).write_text("\n".join([f"# {sec.name}: detail\n", f"Back to [the report]({out.name}).\n"]
-                                                     + section_md(sec, files_dir, rel, opts, timings)) + "\n")
+            write_text("\n".join([f"# {sec.name}: detail\n", f"Back to [the report]({out.name}).\n"]
+                                  + section_md(sec, files_dir, rel, opts, timings)) + "\n", out.parent / name)
             appendices.append((name, f"{sec.name}: normalisation, per-group quality, anytime HV, every test, "
                                      "figures, best run"))
         t0 = time.perf_counter()
         cells = suite.build_suite(sections, opts)
         if suite.problem_count(sections) >= suite.MIN_PROBLEMS:
             name = f"{out.stem}_suite.md"
-            (out.parent / name).write_text("\n".join([f"Back to [the report]({out.name}).\n"]
-                                                     + suite_md(cells, sections, files_dir, rel, opts)) + "\n")
+            write_text("\n".join([f"Back to [the report]({out.name}).\n"]
+                                  + suite_md(cells, sections, files_dir, rel, opts)) + "\n", out.parent / name)
             appendices.append((name, "the suite across problems (ranks, ECDF)"))
         timings["suite"] = time.perf_counter() - t0
         t_wait = time.perf_counter()
@@ -170,13 +171,13 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
         df = pd.concat([df, pd.DataFrame([{k: v for k, v in r.items() if k not in ("best", "beaten_by", "n_runs")}
                                           for r in fixed_rows])], ignore_index=True)
     csv = out.with_suffix(".csv")
-    df.to_csv(csv, index=False)
+    write_csv(df, csv, index=False)
     tests_csv = out.with_name(out.stem + "_tests.csv")
-    tests.to_csv(tests_csv)
+    write_csv(tests, tests_csv)
     if not rtests.empty:
-        rtests.to_csv(out.with_name(out.stem + "_random_tests.csv"))
+        write_csv(rtests, out.with_name(out.stem + "_random_tests.csv"))
     if not shares.empty:
-        shares.to_csv(out.with_name(out.stem + "_baselines.csv"), index=False)
+        write_csv(shares, out.with_name(out.stem + "_baselines.csv"), index=False)
     timings["csv"] = time.perf_counter() - t0
 
     H = [f"# {title or 'Comparison report'}: {', '.join(relative_path(p, out.parent) for p in paths)}\n"]
@@ -230,8 +231,8 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
             H.append(f"... and {len(skipped) - 20} more.\n")
     cmd_name = f"{out.stem}_commands.md"
     cmds = sorted({str(r.summary.get("command")) for r in runs if r.summary.get("command")})
-    (out.parent / cmd_name).write_text(f"Back to [the report]({out.name}).\n\n# Commands that produced the runs "
-                                       f"({len(cmds)} distinct)\n\n```\n" + "\n".join(cmds) + "\n```\n")
+    write_text(f"Back to [the report]({out.name}).\n\n# Commands that produced the runs ({len(cmds)} distinct)"
+               "\n\n```\n" + "\n".join(cmds) + "\n```\n", out.parent / cmd_name)
     appendices.append((cmd_name, "the commands that produced the runs"))
     H.append("## Appendices\n")
     H += [f"- [{n}]({n}): {what}" for n, what in appendices]
@@ -240,7 +241,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     total = time.perf_counter() - t_start
     F = [f"Report time: {total:.1f} s (" + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + ").\n"]
     F += footer(sections, runs, command, opts, commit)
-    out.write_text("\n".join(H + [""] + F) + "\n")
+    write_text("\n".join(H + [""] + F) + "\n", out)
     written = [out.name, csv.name, tests_csv.name] + [n for n, _ in appendices]
     written += ([] if rtests.empty else [out.stem + "_random_tests.csv"]) + ([] if shares.empty else
                                                                             [out.stem + "_baselines.csv"])

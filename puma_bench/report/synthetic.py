@@ -72,7 +72,7 @@ def _history(A, found_at, href, n_evals, pop_size, n_gen, wall_time, obj) -> pd.
     exact = len(A) <= 150  # the stored hv of big synthetic archives is a cheap stand-in (the report recomputes HV)
     hv = (lambda S: hypervolume(S, href) if len(S) else 0.0) if exact else (lambda S: len(S) / max(1, len(A)))
     for g in range(n_gen + 1):
-        ne = min(n_evals, pop_size * (g + 1))
+        ne = n_evals if g == n_gen else min(n_evals, pop_size * (g + 1))   # the last row: the run's evaluations
         sub = A[found_at <= ne]
         ok = sub[np.isfinite(sub).all(1)]
         row = {"generation": g, "n_evals": ne, "hv": hv(ok), "archive_hv": hv(ok), "archive_hv_se": 0.0,

@@ -90,6 +90,19 @@ def _atomic(path: Path, write) -> Path:
     return path
 
 
+write_atomic = _atomic   # for the other writers (the report's text, CSV and figures)
+
+
+def write_text(text: str, path: Path) -> Path:
+    """``text`` to ``path``, atomically (:func:`write_atomic`)."""
+    return _atomic(path, lambda tmp: Path(tmp).write_text(text))
+
+
+def write_csv(df: pd.DataFrame, path: Path, **kwargs) -> Path:
+    """``df.to_csv(path, **kwargs)``, atomically (:func:`write_atomic`)."""
+    return _atomic(path, lambda tmp: df.to_csv(tmp, **kwargs))
+
+
 def _conform(df: pd.DataFrame, table: str, n_joints: int) -> pd.DataFrame:
     """``df`` with exactly the schema's columns, in order, cast to the schema's dtypes; ValueError otherwise."""
     want = schema.columns(table, n_joints)
@@ -333,13 +346,14 @@ def _verify(run_dir: Path) -> tuple[str, str, dict | None]:
     if mismatch:
         return "corrupt", mismatch, None
     n_obj = summary.get("n_obj")
+    tables = {}
     for table in TABLES:
         if not (run_dir / table).is_file():
             if table == schema.HISTORY and "files" in summary:   # written without history (synthetic runs)
                 continue
             return "corrupt", f"{table}: missing", None
         try:
-            read_table(run_dir, table, int(n_obj) if isinstance(n_obj, int) else None)
+            tables[table] = read_table(run_dir, table, int(n_obj) if isinstance(n_obj, int) else None)
         except ValueError as exc:  # the schema's checks: the message names the table
             return "corrupt", " ".join(str(exc).split())[:200], None
         except Exception as exc:  # noqa: BLE001 - pyarrow raises its own types for a cut file
@@ -348,7 +362,32 @@ def _verify(run_dir: Path) -> tuple[str, str, dict | None]:
                 f"{table}: unreadable ({exc.__class__.__name__}: {' '.join(str(exc).split())[:150]})",
                 None,
             )
+    inconsistent = _tables_differ(run_dir, summary, tables)
+    if inconsistent:
+        return "corrupt", inconsistent, None
     return "complete", "", summary
+
+
+def _tables_differ(run_dir: Path, summary: dict[str, Any], tables: dict[str, pd.DataFrame]) -> str | None:
+    """The first way the tables contradict the summary, in words, or None: the history's last row holds the
+    run's evaluations (``n_evals``); a run of the app (its config digest and ``.hydra/config.yaml``) has one
+    final individual per ``pop_size`` and one history row per generation up to ``n_gen``. A table cut, or one of
+    another run, rehashed to match, is caught here."""
+    history = tables.get(schema.HISTORY)
+    if history is not None and "n_evals" in summary:
+        last = int(history.sort_values("generation")["n_evals"].iloc[-1])
+        if last != int(summary["n_evals"]):
+            return f"{SUMMARY} says n_evals={summary['n_evals']!r}, the history's last row {last}"
+    if "config_digest" not in summary or read_run_config(run_dir) is None:
+        return None   # not a run of the app (a recorded optimiser outside the suite, a test's synthetic run)
+    pop, n_gen = summary.get("pop_size"), summary.get("n_gen")
+    if isinstance(pop, int) and len(tables[schema.POPULATION]) != pop:
+        return f"{schema.POPULATION}: {len(tables[schema.POPULATION])} rows, the run's pop_size is {pop}"
+    if history is not None and isinstance(n_gen, int):
+        gens = sorted(int(g) for g in history["generation"])
+        if gens[-1] != n_gen or len(gens) != gens[-1] - gens[0] + 1:
+            return f"{schema.HISTORY}: generations {gens[0]}..{gens[-1]} ({len(gens)} rows), the run's n_gen is {n_gen}"
+    return None
 
 
 #: summary labels and where the run's own config (.hydra/config.yaml) holds them

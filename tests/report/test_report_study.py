@@ -158,15 +158,15 @@ def test_the_headline_is_right_where_the_pooled_scale_misleads(tmp_path):
 def test_a_run_listed_under_two_names_is_counted_once(tmp_path):
     """Two folders with one config digest (seed included) are one run: the second is left out as a
     duplicate, so a cell has n = 2, not 3 (a study's suite arm once repeated the grid's PUMA 560 cell)."""
-    _write(tmp_path, "a", 0.0, "realvalued", seed=0, summary_extra={"config_digest": "d0"})
-    _write(tmp_path, "b", 0.01, "realvalued", seed=1, summary_extra={"config_digest": "d1"})
-    _write(tmp_path, "c_same_as_a", 0.0, "realvalued", seed=0, summary_extra={"config_digest": "d0"})
+    _write(tmp_path, "a", 0.0, "realvalued", seed=0, pop=2, summary_extra={"config_digest": "d0"})
+    _write(tmp_path, "b", 0.01, "realvalued", seed=1, pop=2, summary_extra={"config_digest": "d1"})
+    _write(tmp_path, "c_same_as_a", 0.0, "realvalued", seed=0, pop=2, summary_extra={"config_digest": "d0"})
     runs, skipped = load_runs([tmp_path])
     assert sorted(r.path.name for r in runs) == ["a", "b"]
     (dup,) = skipped
     assert dup.path.name == "c_same_as_a" and dup.reason.startswith(f"duplicate of {tmp_path / 'a'}")
     # a digest copied into another run's summary (other bits: another archive) does not drop that run
-    _write(tmp_path, "d_copied_digest", 0.02, "realvalued", seed=2, summary_extra={"config_digest": "d0"})
+    _write(tmp_path, "d_copied_digest", 0.02, "realvalued", seed=2, pop=2, summary_extra={"config_digest": "d0"})
     runs, skipped = load_runs([tmp_path])
     assert sorted(r.path.name for r in runs) == ["a", "b", "d_copied_digest"] and len(skipped) == 1
 

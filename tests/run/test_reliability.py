@@ -44,6 +44,11 @@ def tree(path: Path) -> dict[str, str]:
     return {str(p.relative_to(path)): results.file_record(p)["sha256"] for p in sorted(path.rglob("*")) if p.is_file()}
 
 
+def results_tree(path: Path) -> dict[str, str]:
+    """:func:`tree` but the lock file (its content is the last holder's pid)."""
+    return {k: v for k, v in tree(path).items() if Path(k).name != ".puma_bench.lock"}
+
+
 def dead_pid() -> int:
     p = subprocess.Popen([sys.executable, "-c", "pass"])
     p.wait()
@@ -180,6 +185,35 @@ def test_3_complete_means_consistent_files_listed_and_labels_as_configured(finis
     assert read_summary(a) is None and read_summary(b) is None
 
 
+def _rehashed(run: Path, table: str, df: pd.DataFrame) -> None:
+    """``df`` written as the run's ``table`` and its size / SHA-256 put into the summary (a forger's care)."""
+    df.to_parquet(run / table, index=False)
+    s = json.loads((run / "summary.json").read_text())
+    s["files"][table] = results.file_record(run / table)
+    (run / "summary.json").write_text(json.dumps(s))
+
+
+def test_3_tables_cut_or_swapped_and_rehashed_contradict_the_summary(finished_sweep, tmp_path):
+    """Tables that match their recorded checksums but not the run: a population cut to one row, a history
+    without its last generation, another run's history. Each is corrupt with the reason, not complete."""
+    _, pristine = finished_sweep
+    sweep = tmp_path / "sw"
+    shutil.copytree(pristine, sweep)
+    a, b, c, *_ = runs_below(sweep)
+    _rehashed(a, "population.parquet", pd.read_parquet(a / "population.parquet").iloc[:1])
+    _rehashed(b, "history.parquet", pd.read_parquet(b / "history.parquet").iloc[:-1])
+    other = pd.read_parquet(a / "history.parquet")
+    other["n_evals"] += 1   # another run's history (one more evaluation at every generation)
+    _rehashed(c, "history.parquet", other)
+    pop = json.loads((a / "summary.json").read_text())["pop_size"]
+    assert run_status(a) == ("corrupt", f"population.parquet: 1 rows, the run's pop_size is {pop}")
+    status, reason = run_status(b)
+    assert status == "corrupt" and reason.startswith("summary.json says n_evals="), reason
+    status, reason = run_status(c)
+    assert status == "corrupt" and "the history's last row" in reason, reason
+    assert [run_status(r)[0] for r in runs_below(pristine)] == ["complete"] * 4
+
+
 def test_3_damaged_runs_are_corrupt_refused_by_merge_listed_by_report_recomputed_by_resume(finished_sweep, tmp_path):
     src, pristine = finished_sweep
     sweep = tmp_path / "sw"
@@ -312,6 +346,22 @@ BAD = {
         ["+scenario.plant.paylod=1"],
         "unknown key 'scenario.plant.paylod': nothing reads it; did you mean payload?",
     ),
+    # Hydra's own namespace: an addition to a fixed section is stored and read by nothing
+    "a Hydra key nothing reads": (["+hydra.foo=1"], "unknown key 'hydra.foo' (added with +): hydra has no such key"),
+    "a Hydra job key nothing reads": (["+hydra.job.foo=1"], "unknown key 'hydra.job.foo' (added with +)"),
+    "a sweep of Hydra's settings": (["+hydra.sweeper.params.seed=0,1"],
+                                    "Hydra's own settings cannot be swept; to sweep seed, write seed=0,1"),
+    "a sweeper param as a sweep": (["hydra.sweeper.params.seed=range(0,2)"],
+                                   "Hydra's own settings cannot be swept; to sweep seed, write seed=range(0,2) or "
+                                   "quote the value: hydra.sweeper.params.seed='range(0,2)'"),
+    "a sweeper param the experiment lacks": (["hydra.sweeper.params.seed=3"],
+                                             "this experiment sweeps no seed by itself, so there is nothing to "
+                                             "replace; sweep it directly: seed=3"),
+    "another primary config": (["-cn", "mine"], "-cn: puma_bench runs its own config (conf/config.yaml)"),
+    "another config path": (["--config-path=/tmp"], "--config-path: puma_bench runs its own config"),
+    # sizes that need more memory than any machine here has free: refused before a folder exists
+    "a population of ten million": (["pop_size=10000000"], "GiB of memory, more than the"),
+    "a billion Monte-Carlo samples": (["archive_mc_samples=1000000000"], "GiB of memory, more than the"),
 }
 
 
@@ -520,3 +570,78 @@ def test_5_config_dir_goes_through_validation_and_the_folder_check(tmp_path):
     proc = app(["-cd", str(mine), "experiment=mine", "tracking=none", "output_root=out"], work)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert [read_summary(r)["pop_size"] for r in runs_below(work / "out")] == [6]
+
+
+def test_1_a_complete_run_is_never_overwritten_by_another_config(tmp_path):
+    """A second single run of another config into an occupied hydra.run.dir, and a sweep of other overrides
+    into a sweep folder with complete runs: one line each, before Hydra writes its .hydra/; every file kept.
+    The same call again is a resume (skipped), as before."""
+    first = app([*SMOKE, "tracking=none", "seed=1", "hydra.run.dir=R"], tmp_path)
+    assert first.returncode == 0, first.stderr[-2000:]
+    before = results_tree(tmp_path / "R")
+    line = one_error_line(app([*SMOKE, "tracking=none", "seed=2", "hydra.run.dir=R"], tmp_path))
+    assert line == ("puma_bench: error: hydra.run.dir=R holds a complete run of another config (experiment=smoke, "
+                    "operators=realvalued, seed=1); choose a new folder (a run is never overwritten)"), line
+    assert results_tree(tmp_path / "R") == before and read_summary(tmp_path / "R")["seed"] == 1
+    again = app([*SMOKE, "tracking=none", "seed=1", "hydra.run.dir=R"], tmp_path)
+    assert again.returncode == 0 and "skipping R: complete" in again.stdout, again.stderr[-2000:]
+    kept = results_tree(tmp_path / "R")
+    assert kept.pop("puma_bench.log") != before.pop("puma_bench.log") and kept == before   # the log says "skipping"
+
+    sweep = app([*SMOKE, "tracking=none", "seed=0..1", "hydra.sweep.dir=S"], tmp_path)
+    assert sweep.returncode == 0, sweep.stderr[-2000:]
+    before = results_tree(tmp_path / "S")
+    line = one_error_line(app([*SMOKE, "tracking=none", "seed=0..2", "hydra.sweep.dir=S"], tmp_path))
+    assert line.startswith("puma_bench: error: hydra.sweep.dir=S holds 2 complete run(s) of another sweep (made "
+                           "with the overrides experiment=smoke seed=range(0,2) tracking=none)"), line
+    assert results_tree(tmp_path / "S") == before
+    # how it runs is not what it computes: the same sweep on another launcher resumes it
+    resumed = app([*SMOKE, "tracking=none", "seed=0..1", "hydra.sweep.dir=S", "hydra/launcher=basic"], tmp_path)
+    assert resumed.returncode == 0 and resumed.stdout.count("complete (kept)") == 2, resumed.stderr[-2000:]
+
+
+def test_1_a_single_run_holds_its_folder_before_hydra_writes(tmp_path):
+    """The pre-flight locks a single run's folder: a second call while it is held exits 2 naming the holder,
+    and the held folder's .hydra/ is not rewritten."""
+    from puma_bench.run.folder_lock import FolderLock
+
+    (tmp_path / "R").mkdir()
+    with FolderLock(tmp_path / "R", "run"):
+        line = one_error_line(app([*SMOKE, "tracking=none", "hydra.run.dir=R"], tmp_path))
+    assert line.startswith("puma_bench: error: R is in use by another run (pid ") and "wait for it" in line, line
+    assert sorted(p.name for p in (tmp_path / "R").iterdir()) == [".puma_bench.lock"]
+
+
+def test_4_ctrl_c_while_the_configs_are_checked_is_one_line(tmp_path):
+    """SIGINT during the validation of a long sweep (before any job): exit 130, one line, nothing written."""
+    proc = subprocess.Popen([sys.executable, "-m", "puma_bench", *SMOKE, "tracking=none", "pop_size=range(8,100000)",
+                             "--yes", "output_root=out"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    line = proc.stdout.readline()   # said once the check has run for a second
+    assert line.startswith("validating the configs ..."), line
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-2000:]
+    assert err.strip().splitlines() == ["puma_bench: interrupted (Ctrl-C) before any job started: nothing was run"]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_7_memory_check_from_the_sizes():
+    """The estimate is linear in the sizes, and a run is refused only when it needs more than is free."""
+    from puma_bench.app.config import (
+        MEMORY_BASE_B,
+        MEMORY_PER_INDIVIDUAL_B,
+        MEMORY_PER_MC_SAMPLE_B,
+        ConfigError,
+        check_memory,
+        memory_free,
+        memory_needed,
+    )
+
+    cfg = {"pop_size": 1000, "archive_mc_samples": 10_000}
+    assert memory_needed(cfg) == MEMORY_BASE_B + 1000 * MEMORY_PER_INDIVIDUAL_B + 10_000 * MEMORY_PER_MC_SAMPLE_B
+    check_memory(cfg, free=memory_needed(cfg))
+    with pytest.raises(ConfigError, match=r"pop_size=1000 with archive_mc_samples=10000 needs about 0\.4 GiB"):
+        check_memory(cfg, free=memory_needed(cfg) - 1)
+    assert 0 < memory_free() < float("inf")
