@@ -396,6 +396,18 @@ _app = hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="
 _HELD = []   # the call's folder lock (a sweep's, or a single run's), held until the process exits
 
 
+def _interrupted(err: BaseException | None) -> bool:
+    """True if ``err`` is a KeyboardInterrupt or was raised while handling one (OmegaConf's clean-up of a
+    half-built node fails on it and raises its own error instead)."""
+    seen = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, KeyboardInterrupt):
+            return True
+        seen.add(id(err))
+        err = err.__cause__ or err.__context__
+    return False
+
+
 def config_dir_overrides(args: list[str]) -> tuple[list[str], list[str]]:
     """(args without ``--config-dir DIR`` / ``-cd DIR`` / ``--config-dir=DIR``, the override that puts DIR on
     the validation's search path as Hydra puts it on the run's). The call is then validated and its folder
@@ -460,13 +472,13 @@ def main(argv: list[str] | None = None) -> None:
             args += extra
             _HELD.append(lock)
             mark_parent()   # workers of this call exit if this process dies (puma_bench.core.lifecycle)
-    except (UsageError, ConfigError, HydraException, OmegaConfBaseException) as err:
+    except (UsageError, ConfigError, HydraException, OmegaConfBaseException, KeyboardInterrupt) as err:
+        if _interrupted(err):   # Ctrl-C while the configs are checked (OmegaConf may re-raise it as its own)
+            print("puma_bench: interrupted (Ctrl-C) before any job started: nothing was run", file=sys.stderr)
+            raise SystemExit(130) from None
         # ours name the key; Hydra's name the unknown group option / key or the parse error
         print(f"puma_bench: error: {explain(err, args)}", file=sys.stderr)
         raise SystemExit(2) from None
-    except KeyboardInterrupt:   # Ctrl-C while the configs are checked: no job has started
-        print("puma_bench: interrupted (Ctrl-C) before any job started: nothing was run", file=sys.stderr)
-        raise SystemExit(130) from None
     if not inspect_only:
         disable_analytics()   # rerun 0.41 reads ~/.config/rerun/analytics.json; only once the call is valid
     if _MULTIRUN & set(args):  # argparse takes no flag between overrides: put it first

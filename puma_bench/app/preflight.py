@@ -118,6 +118,8 @@ def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], F
             raise ConfigError(f"the sweep has {n} jobs, more than max_jobs={limit}: add --yes to run it, "
                               f"or raise max_jobs")
         check_subdir(str(OmegaConf.to_container(hydra_cfg.sweep, resolve=False).get("subdir") or ""), n)
+        check_job_names(str(OmegaConf.to_container(hydra_cfg.sweep, resolve=False).get("subdir") or ""),
+                        overrides, list(hydra_cfg.job.config.override_dirname.exclude_keys or []), n)
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
     section = hydra_cfg.sweep if multirun else hydra_cfg.run
     raw = str(OmegaConf.to_container(section, resolve=False)["dir"])
@@ -179,6 +181,8 @@ def check_sweep_call(folder: Path, overrides: list[str], key: str) -> None:
         before = results.read_json(folder / CALL)
     except (OSError, ValueError):
         before = None
+    if not isinstance(before, dict):   # absent, or not one of ours any more: nothing to compare with
+        before = None
     if before is not None and before != call:
         complete = [d for d in results.find_runs([folder]) if (d / results.SUMMARY).is_file()]
         if complete:
@@ -204,4 +208,27 @@ def check_subdir(subdir: str, n_jobs: int) -> None:
                           f"${{hydra.job.num}} or ${{hydra.job.override_dirname}} in it, got {subdir!r}")
 
 
-__all__ = ["FolderError", "claim", "check_subdir", "count_jobs", "check_launcher"]
+def check_job_names(subdir: str, overrides: list[str], exclude: list[str], n_jobs: int) -> None:
+    """With ``${hydra.job.override_dirname}`` in the subdir, the job folders are named by the overrides:
+    ConfigError if a value in the name holds a ``/`` (a folder elsewhere, perhaps outside the sweep: Hydra
+    writes its ``.hydra/`` there before any job of ours runs) or, without ``${hydra.job.num}``, if a swept key
+    is left out of the name (``hydra.job.config.override_dirname.exclude_keys``: two jobs, one folder)."""
+    if "${hydra.job.override_dirname}" not in subdir:
+        return
+    numbered = "${hydra.job.num}" in subdir
+    for o in OverridesParser.create().parse_overrides(overrides):
+        key = o.get_key_element()
+        if key.lstrip("+~").startswith(("hydra.", "hydra/")) or key in exclude:
+            if o.is_sweep_override() and key in exclude and n_jobs > 1 and not numbered:
+                raise ConfigError(f"hydra.sweep.subdir names the jobs by their overrides, but the swept key {key} "
+                                  "is in hydra.job.config.override_dirname.exclude_keys: jobs would share a folder; "
+                                  "put ${hydra.job.num} in the subdir")
+            continue
+        value = o.input_line.split("=", 1)[1]
+        if "/" in value:
+            raise ConfigError(f"hydra.sweep.subdir names the jobs by their overrides, and {o.input_line} holds a '/': "
+                              "its job folder would lie elsewhere; give the value without '/', or name the jobs by "
+                              "number only: hydra.sweep.subdir='${hydra.job.num}'")
+
+
+__all__ = ["FolderError", "claim", "check_subdir", "check_job_names", "count_jobs", "check_launcher"]

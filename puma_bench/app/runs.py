@@ -331,7 +331,8 @@ def _open_new(path):
 
 def check_export(path: str, flag: str) -> None:
     """ValueError (one line) unless ``path`` may take the --csv / --json export: not a folder, not a results
-    file's name, not inside a run folder (the export would overwrite or sit among a run's files)."""
+    file's name, not inside a run or sweep folder at any depth (the export would overwrite or sit among their
+    files: a run's ``.hydra/``, a sweep's report or call record)."""
     if path == "-":
         return
     p = Path(path)
@@ -340,9 +341,13 @@ def check_export(path: str, flag: str) -> None:
     if p.name in {results.SUMMARY, results.ERROR, "multirun.yaml", *results.TABLES} or p.suffix in (".rrd",
                                                                                                    ".parquet"):
         raise ValueError(f"--{flag} {path}: {p.name} is the name of a run's results file; give another file name")
-    parent = p.parent if str(p.parent) else Path(".")
-    if (parent / ".hydra").is_dir() or (parent / results.SUMMARY).is_file():
-        raise ValueError(f"--{flag} {path} is inside the run folder {parent}; write the export elsewhere")
+    parent = (p.parent if str(p.parent) else Path(".")).absolute()
+    for folder in (parent, *parent.parents):   # any level: a run's .hydra/, a sweep's own files
+        if (folder / ".hydra").is_dir() or (folder / results.SUMMARY).is_file():
+            raise ValueError(f"--{flag} {path} is inside the run folder {folder}; write the export elsewhere")
+        if (folder / "multirun.yaml").is_file():
+            raise ValueError(f"--{flag} {path} is inside the sweep folder {folder}, whose files are the suite's; "
+                             "write the export elsewhere")
 
 
 def load(folder="experiments", *filters: str, sort: str | None = None, desc: bool = False):

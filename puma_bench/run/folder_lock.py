@@ -50,6 +50,11 @@ class FolderLock:
         self._fd = fd
         return self
 
+    @property
+    def held(self) -> bool:
+        """True between :meth:`acquire` and :meth:`release`."""
+        return self._fd is not None
+
     def release(self) -> None:
         if self._fd is not None:
             os.close(self._fd)   # closing drops the flock; the lock file stays (other holders may open it)

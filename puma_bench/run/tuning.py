@@ -169,6 +169,9 @@ def own_run_folder(run_dir: Path) -> None:
     if foreign:
         raise FolderError(f"{run_dir} is not empty and not a recorded run (holds {', '.join(foreign[:5])}); give "
                           "the recorder a new or empty folder")
+    if results.run_status(run_dir)[0] == "complete":   # a failed or unfinished one of ours may be recorded again
+        raise FolderError(f"{run_dir} holds a complete recorded run; give the recorder a new folder (a run is "
+                          "never overwritten)")
 
 
 class RunRecorder:
@@ -236,6 +239,9 @@ class RunRecorder:
     def finish(self, command: str = "") -> dict[str, Any]:
         """Write the run's files (summary.json last), release the folder and return the summary."""
 
+        if not self._lock.held:
+            raise ValueError(f"finish(): the recorder was closed and no longer holds {self.run_dir}; another may "
+                             "have written it since")
         if self._last is None:
             raise ValueError("finish(): no generation was reported (call generation() at least once)")
         if self._new:

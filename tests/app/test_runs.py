@@ -112,19 +112,22 @@ def test_a_bad_filter_or_folder_is_one_line_and_status_2(folders):
 def test_an_export_never_lands_on_a_run_file(folders):
     """--csv / --json onto a run's summary.json, a folder, a results file name or into a run folder: one line,
     status 2, nothing written or changed."""
-    root, *_ = folders
+    root, sweep, *_ = folders
     run = next(p.parent for p in sorted(root.rglob("summary.json")))
-    before = {p: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    before = {p: p.read_bytes() for p in [*run.rglob("*"), *sweep.glob("*")] if p.is_file()}
     for args, says in ((["--csv", str(run / "summary.json")], "summary.json is the name of a run's results file"),
                        (["--csv", str(run)], "is a folder"),
                        (["--json", "history.parquet"], "history.parquet is the name of a run's results file"),
-                       (["--csv", str(run / "table.csv")], "is inside the run folder")):
+                       (["--csv", str(run / "table.csv")], "is inside the run folder"),
+                       (["--csv", str(run / ".hydra" / "config.yaml")], f"is inside the run folder {run}"),
+                       (["--json", str(sweep / ".sweep_call.json")], f"is inside the sweep folder {sweep}, whose files "
+                                                                     "are the suite's")):
         proc = runs(root, *args)
         assert proc.returncode == 2 and proc.stderr.strip().splitlines() == [
             f"puma_bench.runs: error: {proc.stderr.strip().split('error: ', 1)[1]}"] and says in proc.stderr, \
             proc.stderr
         assert proc.stdout == ""
-    assert {p: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
+    assert {p: p.read_bytes() for p in [*run.rglob("*"), *sweep.glob("*")] if p.is_file()} == before
 
 
 def test_the_failed_sweep_ends_with_its_job_table(folders):

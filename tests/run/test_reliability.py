@@ -346,6 +346,14 @@ BAD = {
         ["+scenario.plant.paylod=1"],
         "unknown key 'scenario.plant.paylod': nothing reads it; did you mean payload?",
     ),
+    # job folders named by their overrides: a value with a '/' would put one elsewhere (Hydra writes .hydra/
+    # there before any job of ours runs); a swept key left out of the names would give two jobs one folder
+    "a path value in a job's name": (["tracking=rerun", "tracking.url=a,../../../esc"],
+                                     "and tracking.url=a,../../../esc holds a '/': its job folder would lie elsewhere"),
+    "a swept key left out of the job names": (
+        ["seed=0,1", "hydra.sweep.subdir=${hydra.job.override_dirname}",
+         "hydra.job.config.override_dirname.exclude_keys=[seed]", "hydra/launcher=basic"],
+        "the swept key seed is in hydra.job.config.override_dirname.exclude_keys: jobs would share a folder"),
     # Hydra's own namespace: an addition to a fixed section is stored and read by nothing
     "a Hydra key nothing reads": (["+hydra.foo=1"], "unknown key 'hydra.foo' (added with +): hydra has no such key"),
     "a Hydra job key nothing reads": (["+hydra.job.foo=1"], "unknown key 'hydra.job.foo' (added with +)"),
@@ -645,3 +653,32 @@ def test_7_memory_check_from_the_sizes():
     with pytest.raises(ConfigError, match=r"pop_size=1000 with archive_mc_samples=10000 needs about 0\.4 GiB"):
         check_memory(cfg, free=memory_needed(cfg) - 1)
     assert 0 < memory_free() < float("inf")
+
+
+def test_4_an_interrupt_that_a_library_turns_into_its_own_error_is_still_an_interrupt():
+    """OmegaConf interrupted half-way through building a node fails in its clean-up and raises its own error
+    from the KeyboardInterrupt: the app must say "interrupted", not print that error as the user's."""
+    from omegaconf.errors import ConfigKeyError
+
+    from puma_bench.app.cli import _interrupted
+
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise ConfigKeyError("'NoneType' object has no attribute '_invalidate_flags_cache'")  # noqa: B904
+    except ConfigKeyError as err:
+        assert _interrupted(err)
+    assert not _interrupted(ConfigKeyError("a real error")) and _interrupted(KeyboardInterrupt())
+
+
+def test_1_a_sweep_call_record_that_is_not_ours_is_ignored_not_a_traceback(tmp_path):
+    """<sweep>/.sweep_call.json overwritten with something else (a list): the sweep runs as if it had none."""
+    sweep = tmp_path / "S"
+    sweep.mkdir()
+    (sweep / "multirun.yaml").write_text("")
+    (sweep / ".sweep_call.json").write_text("[1, 2]")
+    proc = app([*SMOKE, "tracking=none", "seed=0..1", f"hydra.sweep.dir={sweep}"], tmp_path)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr[-2000:]
+    assert json.loads((sweep / ".sweep_call.json").read_text())["overrides"] == [
+        "experiment=smoke", "seed=range(0,2)", "tracking=none"]

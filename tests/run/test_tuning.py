@@ -105,7 +105,7 @@ def test_summary_is_json_without_nan(tmp_path):
 
 def test_recorder_never_clears_a_users_folder_and_is_one_writer_at_a_time(tmp_path):
     """A user's summary.json / error.json or any other file: refused in one line, untouched; a second
-    recorder on a folder in use: refused, naming the holder; the recorder's own folder: recorded again."""
+    recorder on a folder in use: refused, naming the holder; a complete recorded run: refused, kept."""
     from puma_bench.run.folder_lock import FolderError
 
     problem = puma_bench.tuning_problem(scenario="ideal", evaluator="pinocchio")
@@ -126,6 +126,14 @@ def test_recorder_never_clears_a_users_folder_and_is_one_writer_at_a_time(tmp_pa
     X = np.full((2, 12), 50.0)
     a.generation(X, *a.evaluate(X))
     a.finish()
-    b = problem.recorder(tmp_path / "r", algorithm="b", seed=1)   # its own complete run: recorded again
-    b.generation(X, *b.evaluate(X))
-    assert b.finish()["algorithm"] == "b" and read_summary(tmp_path / "r")["seed"] == 1
+    kept = (tmp_path / "r" / "summary.json").read_bytes()
+    with pytest.raises(FolderError, match="holds a complete recorded run; give the recorder a new folder"):
+        problem.recorder(tmp_path / "r", algorithm="b", seed=1)   # a complete run is never overwritten
+    assert (tmp_path / "r" / "summary.json").read_bytes() == kept and read_summary(tmp_path / "r")["seed"] == 0
+    # a recorder that let its folder go cannot write it any more (another may have since)
+    c = problem.recorder(tmp_path / "c", algorithm="c", seed=2)
+    c.generation(X, *c.evaluate(X))
+    c.close()
+    with pytest.raises(ValueError, match="the recorder was closed and no longer holds"):
+        c.finish()
+    assert not (tmp_path / "c" / "summary.json").exists()
