@@ -10,6 +10,7 @@ overhead, by appending a function that takes the parsed args and prints its tabl
 * ``compile``: cold compile (fresh NUMBA_CACHE_DIR) and cached start of the kernel, in subprocesses.
 * ``optimizer``, ``tracking``: optimiser overhead per generation; a default run with tracking on / off.
 * ``api``: ``evaluate(X, "realistic")`` by name against a loaded Scenario at N = 200.
+* ``hv``: the Monte Carlo HV of one set (report, run archive): sorted-prefix dominance against the in-order scan.
 * ``e2e``: ``python -m puma_bench experiment=realvalued seed=0..9`` as typed (the app's launcher, its jobs in
   lockstep groups), then one job after another (``hydra.launcher.lockstep=1``: the launcher before lockstep),
   with ``hydra/launcher=basic`` and ``hydra/launcher=joblib``, against the kernel's one-thread time for
@@ -279,8 +280,28 @@ def section_e2e(args) -> None:
     print(f"  load average {os.getloadavg()[0]:.1f} at end")
 
 
+def section_hv(args) -> None:
+    """The Monte Carlo HV of one set, as the report and a run's archive compute it: which of 2^16 uniform
+    samples some point weakly dominates, with the sorted-prefix kernel (``weakly_dominated``) against the
+    plain in-order scan (``first_dominators >= 0``, the kernel before it), on random six-objective fronts of
+    a study archive's sizes; the answers are checked equal."""
+    from puma_bench.indicators.dominance import first_dominators, weakly_dominated
+
+    rng = np.random.default_rng(0)
+    S = rng.uniform(0.0, 1.1, size=(2 ** 16, 6))
+    for n in (100, 1000, 3000):
+        U = np.abs(rng.normal(size=(n, 6)))
+        Z = 0.3 + 0.7 * U / np.linalg.norm(U, axis=1, keepdims=True)   # a front near a sphere, inside the box
+        assert (weakly_dominated(Z, S, parallel=True) == (first_dominators(Z, S, parallel=True) >= 0)).all()
+        old = _best_time(lambda: first_dominators(Z, S, parallel=True), args.repeats)
+        new = _best_time(lambda: weakly_dominated(Z, S, parallel=True), args.repeats)
+        print(f"== MC HV, {n} points x 2^16 samples: in-order scan {old * 1e3:.1f} ms, sorted prefix "
+              f"{new * 1e3:.1f} ms, ratio {old / new:.1f}x (best of {args.repeats}, load average "
+              f"{os.getloadavg()[0]:.1f})")
+
+
 SECTIONS = {"kernel": section_kernel, "compile": section_compile, "optimizer": section_optimizer,
-            "tracking": section_tracking, "api": section_api, "e2e": section_e2e}
+            "tracking": section_tracking, "api": section_api, "e2e": section_e2e, "hv": section_hv}
 
 
 def main(argv=None) -> None:

@@ -63,9 +63,52 @@ def first_dominators(A: np.ndarray, B: np.ndarray, parallel: bool = False) -> np
     return out
 
 
-def weakly_dominated(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """(len(B),) bool: some row a of A has a <= b in every objective (dominates b or equals it).
+@njit(cache=True)
+def _any_row(A, lo, b):  # pragma: no cover - compiled
+    """True if some row of A (sorted by its first column) has A[a] <= b in every objective. Only rows with
+    A[a, 0] <= b[0] can (a prefix, found by bisection), and none can if b lies below A's ideal ``lo``
+    anywhere."""
+    for k in range(A.shape[1]):
+        if b[k] < lo[k]:
+            return False
+    hi = np.searchsorted(A[:, 0], b[0], side="right")
+    for a in range(hi):
+        for k in range(1, A.shape[1]):
+            if A[a, k] > b[k]:
+                break
+        else:
+            return True
+    return False
 
-    Compiled with early exits: the archive's hot path (thousands of rows against each offspring
-    population, and its Monte Carlo points) would otherwise cost more than the evaluation."""
-    return first_dominators(A, B) >= 0
+
+@njit(cache=True)
+def _any_serial(A, lo, B, out):  # pragma: no cover - compiled
+    for i in range(B.shape[0]):
+        out[i] = _any_row(A, lo, B[i])
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _any_parallel(A, lo, B, out):  # pragma: no cover - compiled
+    for i in numba.prange(B.shape[0]):
+        out[i] = _any_row(A, lo, B[i])
+    return out
+
+
+def weakly_dominated(A: np.ndarray, B: np.ndarray, parallel: bool = False) -> np.ndarray:
+    """(len(B),) bool: some row a of A has a <= b in every objective (dominates b or equals it); the same
+    answer as ``first_dominators(A, B) >= 0`` (tested), which needs the first row and so scans A in order.
+
+    Any row will do here, so A is sorted by its first objective once and each b scans only the rows that
+    can dominate it, after a check against A's ideal point: the Monte Carlo hypervolumes (the run's
+    incremental one, thousands of open samples per generation; the report's, 2^16 samples per run and
+    scale) test mostly samples no row dominates, which a plain scan pays for with all of A (measured:
+    5.9x on 20 study archives). ``parallel``: over every core (the report); False on the calling thread
+    (inside a run)."""
+    out = np.zeros(len(B), dtype=bool)
+    if len(A) and len(B):
+        A = np.asarray(A, dtype=float)
+        A = np.ascontiguousarray(A[np.argsort(A[:, 0], kind="stable")])
+        kernel = _any_parallel if parallel else _any_serial
+        kernel(A, A.min(0), np.ascontiguousarray(B, dtype=float), out)
+    return out

@@ -213,8 +213,17 @@ class HVEngine:
         return HVCurve("mc", times=times, n_samples=self.n_samples, volume=self.volume)
 
     def value(self, Z: np.ndarray) -> tuple[float, float]:
-        """(HV, standard error) of one set."""
-        c = self.curve(Z, np.zeros(len(Z), np.int64))
+        """(HV, standard error) of one set. Monte Carlo: the samples some point dominates (any point: no
+        order to keep), the same curve as :meth:`curve` with every point found at 0."""
+        if self.method == "exact":
+            c = self.curve(Z, np.zeros(len(Z), np.int64))
+            return c.final, c.se_at(np.inf)
+        from .dominance import weakly_dominated
+
+        Z = np.asarray(Z, dtype=float)
+        Z = Z[(Z < self.reference).all(1)] if len(Z) else Z
+        hit = int(weakly_dominated(Z, self.samples, parallel=True).sum()) if len(Z) else 0
+        c = HVCurve("mc", times=np.zeros(hit, np.int64), n_samples=self.n_samples, volume=self.volume)
         return c.final, c.se_at(np.inf)
 
 

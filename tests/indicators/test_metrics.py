@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from puma_bench.indicators.dominance import weakly_dominated
-from puma_bench.indicators.hypervolume import hypervolume
+from puma_bench.indicators.dominance import first_dominators, weakly_dominated
+from puma_bench.indicators.hypervolume import HVEngine, hypervolume
 from puma_bench.indicators.metrics import Archive, best_compromise
 from puma_bench.indicators.pareto import nondominated_mask, nondominated_ranks
 
@@ -31,8 +31,24 @@ def test_hypervolume_of_hand_computable_sets():
 @given(arrays(np.float64, st.tuples(st.integers(1, 12), st.just(3)), elements=st.integers(0, 4).map(float)),
        arrays(np.float64, st.tuples(st.integers(1, 12), st.just(3)), elements=st.integers(0, 4).map(float)))
 def test_compiled_weak_dominance_equals_the_definition(A, B):
+    """The definition, on small integer grids (ties and duplicates everywhere), serial and over every core, and
+    the first-dominator kernel (which scans A in order) agrees."""
     expected = np.array([any(np.all(a <= b) for a in A) for b in B])
     np.testing.assert_array_equal(weakly_dominated(A, B), expected)
+    np.testing.assert_array_equal(weakly_dominated(A, B, parallel=True), expected)
+    np.testing.assert_array_equal(first_dominators(A, B) >= 0, expected)
+
+
+def test_monte_carlo_value_of_a_set_is_its_curve_at_the_end():
+    """HVEngine.value (any dominating point) gives the very bits of the curve with every point found at 0
+    (the first dominating point, in order), on fronts of the report's size and in six objectives."""
+    rng = np.random.default_rng(3)
+    engine = HVEngine(6, "mc", 2 ** 14, seed=1)
+    for n in (0, 1, 7, 300):
+        Z = rng.uniform(0, 1.2, size=(n, 6))
+        Z[: n // 3] = np.round(Z[: n // 3], 1)   # ties with one another
+        curve = engine.curve(Z, np.zeros(n, np.int64))
+        assert engine.value(Z) == (curve.final, curve.se_at(np.inf))
 
 
 @settings(max_examples=60, deadline=None)
