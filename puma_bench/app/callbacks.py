@@ -127,7 +127,9 @@ class SweepOutputs(Callback):
             except Exception as err:   # e.g. a corrupt recording: its message names the run
                 missing_outputs.insert(0, f"no merged recording: {type(err).__name__}: {' '.join(str(err).split())}")
         # what the finished sweep was: a resume of the very same call finds it here (resume_finished)
-        overrides = list(config.hydra.overrides.task) + list(config.hydra.overrides.hydra)
+        # as text: an override such as hydra.sweep.subdir=${hydra.job.num} must not be resolved here
+        overrides = [str(o) for o in OmegaConf.to_container(config.hydra.overrides.task, resolve=False)
+                     + OmegaConf.to_container(config.hydra.overrides.hydra, resolve=False)]
         from .runs import index
 
         rows = index([sweep])   # every run's status, verified once, for the stamp and the table
@@ -169,7 +171,8 @@ def swept_keys(config: DictConfig) -> list[str]:
     """The config keys a finished sweep varied: the call's sweep overrides (``hydra.overrides.task``) and
     the sweeper's ``params``, in that order, ``+``/``~`` stripped; Hydra's own keys left out."""
     parser = OverridesParser.create()
-    keys = [o.get_key_element().lstrip("+~") for o in parser.parse_overrides(list(config.hydra.overrides.task))
+    keys = [o.get_key_element().lstrip("+~") for o in parser.parse_overrides(
+        [str(o) for o in OmegaConf.to_container(config.hydra.overrides.task, resolve=False)])
             if o.is_sweep_override()]
     params = OmegaConf.to_container(config.hydra.sweeper, resolve=False).get("params") or {}
     keys += [k for k, v in params.items() if parser.parse_overrides([f"{k}={v}"])[0].is_sweep_override()]

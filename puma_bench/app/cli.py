@@ -241,10 +241,10 @@ def check_hydra_additions(overrides: list[str], hydra_cfg: DictConfig) -> None:
     ``hydra.callbacks``), not a key to one of its fixed sections: Hydra would store it and nothing would read
     it (``+hydra.foo=1``). ConfigError naming the key and the section's keys."""
     for o in OverridesParser.create().parse_overrides(overrides):
-        key = o.get_key_element()
-        if not key.startswith("+hydra.") or key.startswith("++"):
+        key = o.get_key_element().lstrip("+")
+        if not o.get_key_element().startswith("+") or not key.startswith("hydra."):
             continue
-        path = key[len("+hydra."):].split(".")
+        path = key[len("hydra."):].split(".")
         node = hydra_cfg
         for part in path[:-1]:
             node = node.get(part) if isinstance(node, DictConfig) else None
@@ -290,13 +290,15 @@ def _task(cfg: DictConfig) -> float | None:
     if "joblib" in str(hc.launcher.get("_target_", "")):
         die_with_parent()   # a local worker; a Slurm job outlives the submitting process by design
     run_dir = Path(hc.runtime.output_dir)
-    if hc.mode == RunMode.MULTIRUN and not run_dir.resolve().is_relative_to(Path(hc.sweep.dir).resolve()):
+    sweep_dir = Path(hc.runtime.cwd) / hc.sweep.dir   # relative to where the call started (hydra.job.chdir)
+    if hc.mode == RunMode.MULTIRUN and not run_dir.resolve().is_relative_to(sweep_dir.resolve()):
         # a swept value can put ".." into the subdir (${hydra.job.override_dirname}): never a folder outside
         print(f"puma_bench: error: job folder {run_dir} is outside hydra.sweep.dir={hc.sweep.dir}; a swept value "
               "may not hold '..' or '/'", file=sys.stderr)
         raise SystemExit(2)
     # a single run's folder was locked by the pre-flight before Hydra wrote into it: this process holds it
-    own = next((h for h in _HELD if h is not None and h.folder.resolve() == run_dir.resolve()), None)
+    own = next((h for h in _HELD if h is not None and h.folder.resolve() == (Path(hc.runtime.cwd) / run_dir).resolve()),
+               None)
     try:
         lock = own or FolderLock(run_dir, "run").acquire()
     except FolderError as err:

@@ -7,6 +7,7 @@ exclusively, so two calls in the same second get two folders) and, for a sweep, 
 
 from __future__ import annotations
 
+import hashlib
 import math
 from pathlib import Path
 from typing import Any
@@ -118,8 +119,11 @@ def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], F
             raise ConfigError(f"the sweep has {n} jobs, more than max_jobs={limit}: add --yes to run it, "
                               f"or raise max_jobs")
         check_subdir(str(OmegaConf.to_container(hydra_cfg.sweep, resolve=False).get("subdir") or ""), n)
+        dirname = OmegaConf.to_container(hydra_cfg.job.config.override_dirname, resolve=False)
         check_job_names(str(OmegaConf.to_container(hydra_cfg.sweep, resolve=False).get("subdir") or ""),
-                        overrides, list(hydra_cfg.job.config.override_dirname.exclude_keys or []), n)
+                        overrides, list(dirname.get("exclude_keys") or []), n,
+                        {k: str(dirname.get(k) or "") for k in ("kv_sep", "item_sep")})
+    check_hydra_files(hydra_cfg)
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
     section = hydra_cfg.sweep if multirun else hydra_cfg.run
     raw = str(OmegaConf.to_container(section, resolve=False)["dir"])
@@ -137,7 +141,7 @@ def claim(overrides: list[str], multirun: bool, yes: bool) -> tuple[list[str], F
         # held before Hydra writes anything (its .hydra/): a second call on the folder is refused untouched
         lock = FolderLock(folder, "sweep" if multirun else "run").acquire()
         if multirun:
-            check_sweep_call(folder, overrides, key)
+            check_sweep_call(folder, overrides, key, _digest(cfg))
         else:
             check_run_config(folder, cfg, key)
     except OSError as err:   # e.g. under /proc, a file on the way, no permission: one line, nothing written
@@ -158,12 +162,17 @@ def check_run_config(folder: Path, cfg, key: str) -> None:
     done = results.read_summary(folder) if (folder / results.SUMMARY).is_file() else None
     if done is None:
         return
-    plain = OmegaConf.to_container(cfg, resolve=False)
-    plain.pop("hydra", None)
-    if done.get("config_digest") != results.config_digest(to_plain(OmegaConf.create(plain))):
+    if done.get("config_digest") != _digest(cfg):
         labels = ", ".join(f"{k}={done[k]}" for k in ("experiment", "operators", "seed") if k in done)
         raise FolderError(f"{key}={folder} holds a complete run of another config ({labels}); choose a new "
                           "folder (a run is never overwritten)")
+
+
+def _digest(cfg) -> str:
+    """The config digest (:func:`puma_bench.run.results.config_digest`) of a composed call's job config."""
+    plain = OmegaConf.to_container(cfg, resolve=False)
+    plain.pop("hydra", None)
+    return results.config_digest(to_plain(OmegaConf.create(plain)))
 
 
 def _call_of(overrides: list[str]) -> list[str]:
@@ -172,22 +181,46 @@ def _call_of(overrides: list[str]) -> list[str]:
     return sorted(o for o in overrides if not o.startswith("-") and not o.lstrip("+~").startswith(skip))
 
 
-def check_sweep_call(folder: Path, overrides: list[str], key: str) -> None:
-    """FolderError if the sweep folder holds complete runs of another call (other overrides, or other config
-    files): its job folders are named by job number, so the jobs of this call would be written over them.
+def config_dirs_digest(overrides: list[str]) -> str | None:
+    """SHA-256 of every file in the call's own config folders (``--config-dir``, ``hydra.searchpath``'s
+    ``file://`` entries): an edited experiment of the user's changes the jobs as one of conf/ does."""
+    h, found = hashlib.sha256(), False
+    for o in overrides:
+        if not o.startswith("hydra.searchpath="):
+            continue
+        for entry in o.split("=", 1)[1].strip("[]").split(","):
+            root = Path(entry.strip().removeprefix("file://"))
+            if entry.strip().startswith("file://") and root.is_dir():
+                for f in sorted(p for p in root.rglob("*") if p.is_file()):
+                    found = True
+                    h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest() if found else None
+
+
+def check_sweep_call(folder: Path, overrides: list[str], key: str, base: str | None = None) -> None:
+    """FolderError if the sweep folder holds complete runs of another call (other overrides, config files, or
+    resolved config ``base``): its job folders are named by job number, so this call's jobs would be written
+    over them.
     Otherwise the call is recorded in ``<folder>/.sweep_call.json`` for the next one to compare."""
-    call = {"overrides": _call_of(overrides), "conf": conf_digest()}
+    # base: the resolved config of the first job (a value read from the environment, ${oc.env:...}, counts)
+    call = {"overrides": _call_of(overrides), "conf": conf_digest(), "config_dirs": config_dirs_digest(overrides),
+            "base": base}
     try:
         before = results.read_json(folder / CALL)
     except (OSError, ValueError):
         before = None
     if not isinstance(before, dict):   # absent, or not one of ours any more: nothing to compare with
         before = None
+    else:   # a record from before a field existed has it as None
+        before = {k: before.get(k) for k in call}
     if before is not None and before != call:
         complete = [d for d in results.find_runs([folder]) if (d / results.SUMMARY).is_file()]
         if complete:
-            what = ("other config files" if before.get("overrides") == call["overrides"] else
-                    "the overrides " + " ".join(before.get("overrides") or []))
+            what = ("the overrides " + " ".join(before.get("overrides") or [])
+                    if before.get("overrides") != call["overrides"] else
+                    "other files in its --config-dir" if before.get("config_dirs") != call["config_dirs"] else
+                    "other config files" if before.get("conf") != call["conf"] else
+                    "another resolved config (a value read from the environment?)")
             raise FolderError(f"{key}={folder} holds {len(complete)} complete run(s) of another sweep (made with "
                               f"{what}); resume it as it was called, or choose a new folder (a run is never "
                               "overwritten)")
@@ -203,32 +236,55 @@ def check_subdir(subdir: str, n_jobs: int) -> None:
     if subdir.startswith("/") or ".." in Path(subdir).parts:
         raise ConfigError(f"hydra.sweep.subdir must stay inside the sweep folder (no .. and not an absolute path), "
                           f"got {subdir!r}")
+    other = subdir.replace("${hydra.job.num}", "").replace("${hydra.job.override_dirname}", "")
+    if "${" in other:   # an interpolation could resolve to anything (an absolute path, ../..): not checkable here
+        raise ConfigError(f"hydra.sweep.subdir may interpolate only ${{hydra.job.num}} and "
+                          f"${{hydra.job.override_dirname}}, got {subdir!r}")
     if n_jobs > 1 and not any(k in subdir for k in ("${hydra.job.num}", "${hydra.job.override_dirname}")):
         raise ConfigError(f"hydra.sweep.subdir must give each of the {n_jobs} jobs its own folder: put "
                           f"${{hydra.job.num}} or ${{hydra.job.override_dirname}} in it, got {subdir!r}")
 
 
-def check_job_names(subdir: str, overrides: list[str], exclude: list[str], n_jobs: int) -> None:
+def check_job_names(subdir: str, overrides: list[str], exclude: list[str], n_jobs: int,
+                    seps: dict[str, str] | None = None) -> None:
     """With ``${hydra.job.override_dirname}`` in the subdir, the job folders are named by the overrides:
-    ConfigError if a value in the name holds a ``/`` (a folder elsewhere, perhaps outside the sweep: Hydra
-    writes its ``.hydra/`` there before any job of ours runs) or, without ``${hydra.job.num}``, if a swept key
-    is left out of the name (``hydra.job.config.override_dirname.exclude_keys``: two jobs, one folder)."""
+    ConfigError if a value in the name holds a ``../`` segment or the name's separators a ``/`` (a folder
+    outside the sweep: Hydra writes its ``.hydra/`` there before any job of ours runs) or, without
+    ``${hydra.job.num}``, if a swept key is left out of the name (``exclude_keys``: two jobs, one folder). A
+    ``/`` alone only nests the folder inside the sweep (a viewer URL as a value)."""
     if "${hydra.job.override_dirname}" not in subdir:
         return
+    for name, sep in (seps or {}).items():
+        if "/" in sep or "\\" in sep:
+            raise ConfigError(f"hydra.job.config.override_dirname.{name} must not hold a path separator, got {sep!r}")
     numbered = "${hydra.job.num}" in subdir
     for o in OverridesParser.create().parse_overrides(overrides):
-        key = o.get_key_element()
-        if key.lstrip("+~").startswith(("hydra.", "hydra/")) or key in exclude:
+        key = o.get_key_element().lstrip("+~")   # Hydra leaves keys out of the name by their bare name
+        if key.startswith(("hydra.", "hydra/")) or key in exclude:
             if o.is_sweep_override() and key in exclude and n_jobs > 1 and not numbered:
                 raise ConfigError(f"hydra.sweep.subdir names the jobs by their overrides, but the swept key {key} "
                                   "is in hydra.job.config.override_dirname.exclude_keys: jobs would share a folder; "
                                   "put ${hydra.job.num} in the subdir")
             continue
         value = o.input_line.split("=", 1)[1]
-        if "/" in value:
-            raise ConfigError(f"hydra.sweep.subdir names the jobs by their overrides, and {o.input_line} holds a '/': "
-                              "its job folder would lie elsewhere; give the value without '/', or name the jobs by "
-                              "number only: hydra.sweep.subdir='${hydra.job.num}'")
+        if ".." in value.split("/")[1:] or value.split("/")[0].endswith(".."):   # a '..' path segment in the name
+            raise ConfigError(f"hydra.sweep.subdir names the jobs by their overrides, and {o.input_line} holds a "
+                              "'../': its job folder would lie outside the sweep; give the value without it, or name "
+                              "the jobs by number only: hydra.sweep.subdir='${hydra.job.num}'")
+
+
+def check_hydra_files(hydra_cfg) -> None:
+    """ConfigError unless Hydra writes only the files a run folder of the suite's may hold: its config in
+    ``.hydra/`` (``hydra.output_subdir``) and the job's log ``puma_bench.log`` (``hydra.job.name``): another
+    name would be written wherever it points (``../mine``) and make the folder look foreign to a resume."""
+    sub = OmegaConf.to_container(hydra_cfg, resolve=False).get("output_subdir")
+    if sub != ".hydra":
+        raise ConfigError(f"hydra.output_subdir must be .hydra (a run folder's config, which resume and verification "
+                          f"read), got {sub!r}")
+    name = OmegaConf.to_container(hydra_cfg.job, resolve=False).get("name")
+    if name != "puma_bench":
+        raise ConfigError(f"hydra.job.name must be puma_bench (the job's log, puma_bench.log, in its run folder), "
+                          f"got {name!r}")
 
 
 __all__ = ["FolderError", "claim", "check_subdir", "check_job_names", "count_jobs", "check_launcher"]

@@ -335,13 +335,13 @@ def check_export(path: str, flag: str) -> None:
     files: a run's ``.hydra/``, a sweep's report or call record)."""
     if path == "-":
         return
-    p = Path(path)
+    p = Path(path).resolve()   # a link is judged by where it points: the file written is its target
     if p.is_dir():
         raise ValueError(f"--{flag} {path} is a folder; give a file path")
     if p.name in {results.SUMMARY, results.ERROR, "multirun.yaml", *results.TABLES} or p.suffix in (".rrd",
                                                                                                    ".parquet"):
         raise ValueError(f"--{flag} {path}: {p.name} is the name of a run's results file; give another file name")
-    parent = (p.parent if str(p.parent) else Path(".")).absolute()
+    parent = p.parent
     for folder in (parent, *parent.parents):   # any level: a run's .hydra/, a sweep's own files
         if (folder / ".hydra").is_dir() or (folder / results.SUMMARY).is_file():
             raise ValueError(f"--{flag} {path} is inside the run folder {folder}; write the export elsewhere")

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from puma_bench.core.settings import ConfigError
-from puma_bench.run.results import write_json
+from puma_bench.run.results import TMP_SUFFIX, remove_stale_tmp, write_json
 
 MANIFEST = "puma_bench_report.json"
 
@@ -81,7 +81,12 @@ def _foreign_figures(out: Path) -> list[Path]:
     d, m = files_dir(out), _read(out)
     if not d.is_dir() or m["open"]:
         return []
-    return sorted(p for p in d.iterdir() if p.name != MANIFEST and p.name not in m["figures"])
+    return sorted(p for p in d.iterdir() if p.name != MANIFEST and p.name not in m["figures"] and not _temporary(p))
+
+
+def _temporary(p: Path) -> bool:
+    """A writer's temporary file (:func:`puma_bench.run.results.tmp_path`): a report's own, or a killed one's."""
+    return p.name.endswith(TMP_SUFFIX)
 
 
 #: the names next to ``<stem>.md`` that every report may write, by suffix (the per-problem and appendix pages
@@ -95,9 +100,10 @@ def _existing(out: Path, names) -> list[Path]:
     return [out.parent / n for n in sorted(set(names)) if (out.parent / n).is_file() or (out.parent / n).is_symlink()]
 
 
-def check(out: Path, names=None) -> None:
+def check(out: Path, names=None, sources=None) -> None:
     """ReportOutputError unless ``out`` may be written (see the module doc); nothing is written. ``names``: the
-    files the report will write next to ``out`` (default: :data:`FIXED`, the ones every report writes)."""
+    files the report will write next to ``out`` (default: :data:`FIXED`, the ones every report writes);
+    ``sources``: the folders the report reads (:func:`check_place`)."""
     out = Path(out)
     if out.suffix != ".md":
         raise ReportOutputError(f"--out {out}: the report is a markdown file, give a path ending in .md "
@@ -106,11 +112,12 @@ def check(out: Path, names=None) -> None:
     if d.exists() and not d.is_dir():
         raise ReportOutputError(f"--out {out}: {d} is a file, where the report keeps its figures; choose another "
                                 "--out")
+    check_place(out, sources)
     names = [out.stem + s for s in FIXED] if names is None else list(names)
     if _legacy(out):   # its previous report, from before manifests: all of it is the report's
         return
     marked = _marked(out)
-    if d.is_dir() and not marked and any(p.name != MANIFEST for p in d.iterdir()):
+    if d.is_dir() and not marked and any(p.name != MANIFEST and not _temporary(p) for p in d.iterdir()):
         raise ReportOutputError(f"--out {out}: {d} exists and is not this report's figure folder (it has no "
                                 f"manifest {MANIFEST} for {out.name}); choose another --out, or move the folder")
     mine = owned(out)
@@ -119,6 +126,26 @@ def check(out: Path, names=None) -> None:
         shown = ", ".join(str(p) for p in foreign[:3]) + (", ..." if len(foreign) > 3 else "")
         raise ReportOutputError(f"--out {out}: {shown} exist(s) and was not written by a report there (not in "
                                 f"{d / MANIFEST}); choose another --out, or move them")
+
+
+def check_place(out: Path, sources=None) -> None:
+    """ReportOutputError if ``out`` lies inside a run folder (its ``.hydra/`` or ``summary.json``), inside
+    another report's figure folder, or in a sweep folder's job folders, at any depth: their files are another
+    writer's. Directly in a sweep folder only when that sweep is one the report reads (``sources``; None:
+    not known yet, the report checks again when it is)."""
+    parent = Path(out).absolute().parent
+    own = {Path(p).resolve() for p in sources} if sources is not None else None
+    for folder in (parent, *parent.parents):
+        if (folder / ".hydra").is_dir() or (folder / "summary.json").is_file():
+            raise ReportOutputError(f"--out {out} is inside the run folder {folder}; write the report elsewhere")
+        if (folder / MANIFEST).is_file():
+            raise ReportOutputError(f"--out {out} is inside the figure folder of a report ({folder}); write the "
+                                    "report elsewhere")
+        if (folder / "multirun.yaml").is_file() and folder != parent:
+            raise ReportOutputError(f"--out {out} is inside the sweep folder {folder}; write the report elsewhere")
+    if own is not None and (parent / "multirun.yaml").is_file() and parent.resolve() not in own:
+        raise ReportOutputError(f"--out {out} is in the sweep folder {parent}, which this report does not read: its "
+                                "report is its own; write this one elsewhere")
 
 
 def _write(out: Path, names: set[str], figures: set[str], is_open: bool) -> None:
@@ -144,13 +171,15 @@ def claim(out: Path, names: list[str]) -> Claimed:
     out = Path(out)
     check(out, names)
     d = files_dir(out)
+    remove_stale_tmp(d)   # a killed report's temporaries (its writer is dead); nothing else
+    remove_stale_tmp(out.parent)
     if _legacy(out):   # the previous report's own files, as far as this one knows them (it wrote PNGs only)
         m = {"files": {p.name for p in _existing(out, names)}, "figures": {p.name for p in d.glob("*.png")},
              "open": False}
     else:
         m = _read(out)
-    figures = m["figures"] | ({p.name for p in d.iterdir() if p.name != MANIFEST} if m["open"] and d.is_dir()
-                              else set())
+    figures = m["figures"] | ({p.name for p in d.iterdir() if p.name != MANIFEST and not _temporary(p)}
+                              if m["open"] and d.is_dir() else set())
     _write(out, m["files"] | set(names), figures, True)
     inodes = {}
     for name in figures:
@@ -174,4 +203,5 @@ def finish(out: Path, prev: Claimed, names: list[str]) -> None:
                 (d / name).unlink()
         except OSError:
             pass
-    _write(out, set(names), {p.name for p in d.iterdir() if p.name != MANIFEST and p.is_file()}, False)
+    _write(out, set(names), {p.name for p in d.iterdir() if p.name != MANIFEST and p.is_file() and not _temporary(p)},
+           False)

@@ -80,7 +80,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     commit = git_commit(mark_dirty=True)
     paths = [Path(p) for p in (paths if isinstance(paths, (list, tuple)) else [paths])]
     out = Path(out) if out is not None else paths[0] / "report.md"
-    manifest.check(out)   # before anything is read or written: never a file the report did not make
+    manifest.check(out, sources=paths)   # before anything is read or written: never a file it did not make
     files_dir = manifest.files_dir(out)
     rel = files_dir.name
     opts = an.Options(compare=tuple(compare), hv_scale=hv_scale, hv_method=hv_method, exact_max=exact_max,

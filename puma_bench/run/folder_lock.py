@@ -29,7 +29,8 @@ class FolderLock:
     the holder in its one-line refusal (checked 2026-12-18 against filelock 4.6.1)."""
 
     def __init__(self, folder: Path, what: str):
-        self.folder, self.what = Path(folder), what
+        self.given, self.what = Path(folder), what
+        self.folder = self.given.absolute()   # absolute: a job may change its working folder (hydra.job.chdir)
         self.path = self.folder / LOCK
         self._fd: int | None = None
 
@@ -43,7 +44,7 @@ class FolderLock:
         except BlockingIOError:
             holder = os.read(fd, 200).decode(errors="replace").strip() or "another process"
             os.close(fd)
-            raise FolderError(f"{self.folder} is in use by another {self.what} ({holder}); "
+            raise FolderError(f"{self.given} is in use by another {self.what} ({holder}); "
                               "wait for it or choose another folder") from None
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"pid {os.getpid()} on {socket.gethostname()}\n".encode(), 0)

@@ -115,13 +115,16 @@ def test_an_export_never_lands_on_a_run_file(folders):
     root, sweep, *_ = folders
     run = next(p.parent for p in sorted(root.rglob("summary.json")))
     before = {p: p.read_bytes() for p in [*run.rglob("*"), *sweep.glob("*")] if p.is_file()}
+    (root / "link.csv").unlink(missing_ok=True)
+    (root / "link.csv").symlink_to(run / "summary.json")   # an export through a link lands on its target
     for args, says in ((["--csv", str(run / "summary.json")], "summary.json is the name of a run's results file"),
                        (["--csv", str(run)], "is a folder"),
                        (["--json", "history.parquet"], "history.parquet is the name of a run's results file"),
                        (["--csv", str(run / "table.csv")], "is inside the run folder"),
                        (["--csv", str(run / ".hydra" / "config.yaml")], f"is inside the run folder {run}"),
                        (["--json", str(sweep / ".sweep_call.json")], f"is inside the sweep folder {sweep}, whose files "
-                                                                     "are the suite's")):
+                                                                     "are the suite's"),
+                       (["--csv", "link.csv"], "summary.json is the name of a run's results file")):   # a link to one
         proc = runs(root, *args)
         assert proc.returncode == 2 and proc.stderr.strip().splitlines() == [
             f"puma_bench.runs: error: {proc.stderr.strip().split('error: ', 1)[1]}"] and says in proc.stderr, \

@@ -98,3 +98,42 @@ def test_a_users_files_are_never_touched_and_the_reports_own_are_replaced(tmp_pa
     res = report(sweep, tmp_path / "rep" / "v2.md")
     assert res.returncode == 2 and "v2_files exists and is not this report's figure folder" in res.stderr
     assert digest(tmp_path / "rep") == before
+
+
+def test_a_report_never_lands_in_another_writers_folder(tmp_path):
+    """--out inside a run folder (or its .hydra/), in another sweep's folder, or in a report's figure folder:
+    one line, exit 2, nothing written there."""
+    sweep = _sweep(tmp_path / "s")
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "multirun.yaml").write_text("")
+    run = sweep / "realvalued_0"
+    first = report(sweep, tmp_path / "out" / "r.md")
+    assert first.returncode == 0, first.stderr[-2000:]
+    before = digest(tmp_path)
+    for out, says in ((run / "r.md", f"is inside the run folder {run}"),
+                      (run / ".hydra" / "r.md", f"is inside the run folder {run}"),
+                      (other / "report.md", f"is in the sweep folder {other}, which this report does not read"),
+                      (tmp_path / "out" / "r_files" / "x.md", "is inside the figure folder of a report")):
+        proc = report(sweep, out)
+        assert proc.returncode == 2 and says in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, \
+            proc.stderr[-2000:]
+    assert digest(tmp_path) == before
+
+
+def test_a_killed_reports_temporaries_never_block_the_next(tmp_path):
+    """A report killed while writing leaves `.<name>.<pid>.<token>.puma_bench.tmp` files (its manifest's, a
+    figure's): the next report removes those of dead writers and completes."""
+    sweep = _sweep(tmp_path / "s")
+    out = tmp_path / "out" / "r.md"
+    assert report(sweep, out).returncode == 0
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True).stdout.strip()
+    stale = [out.parent / "r_files" / f".{MANIFEST}.{dead}.abcdef123456.puma_bench.tmp",
+             out.parent / "r_files" / f".fronts.png.{dead}.abcdef123456.puma_bench.tmp",
+             out.parent / f".r.md.{dead}.abcdef123456.puma_bench.tmp"]
+    for p in stale:
+        p.write_text("half")
+    again = report(sweep, out)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert not any(p.exists() for p in stale)

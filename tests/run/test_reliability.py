@@ -349,7 +349,20 @@ BAD = {
     # job folders named by their overrides: a value with a '/' would put one elsewhere (Hydra writes .hydra/
     # there before any job of ours runs); a swept key left out of the names would give two jobs one folder
     "a path value in a job's name": (["tracking=rerun", "tracking.url=a,../../../esc"],
-                                     "and tracking.url=a,../../../esc holds a '/': its job folder would lie elsewhere"),
+                                     "and tracking.url=a,../../../esc holds a '../': its job folder would lie outside "
+                                     "the sweep"),
+    "a name separator with a path": (["seed=0,1", "hydra.job.config.override_dirname.kv_sep=/../../",
+                                      "hydra.sweep.subdir=${hydra.job.override_dirname}"],
+                                     "hydra.job.config.override_dirname.kv_sep must not hold a path separator"),
+    "a swept key left out of the names, spelled ++": (
+        ["++seed=0,1", "hydra.sweep.subdir=${hydra.job.override_dirname}",
+         "hydra.job.config.override_dirname.exclude_keys=[seed]", "hydra/launcher=basic"],
+        "the swept key seed is in hydra.job.config.override_dirname.exclude_keys"),
+    "a subdir interpolating another key": (["seed=0,1", "hydra.sweep.subdir=${oc.env:PWD}/esc_${hydra.job.num}"],
+                                           "hydra.sweep.subdir may interpolate only ${hydra.job.num} and"),
+    "Hydra's config written elsewhere": (["hydra.output_subdir=../mine"], "hydra.output_subdir must be .hydra"),
+    "the job's log written elsewhere": (["hydra.job.name=../x"], "hydra.job.name must be puma_bench"),
+    "a Hydra key nothing reads, spelled ++": (["++hydra.foo=1"], "unknown key 'hydra.foo' (added with +)"),
     "a swept key left out of the job names": (
         ["seed=0,1", "hydra.sweep.subdir=${hydra.job.override_dirname}",
          "hydra.job.config.override_dirname.exclude_keys=[seed]", "hydra/launcher=basic"],
@@ -682,3 +695,33 @@ def test_1_a_sweep_call_record_that_is_not_ours_is_ignored_not_a_traceback(tmp_p
     assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr[-2000:]
     assert json.loads((sweep / ".sweep_call.json").read_text())["overrides"] == [
         "experiment=smoke", "seed=range(0,2)", "tracking=none"]
+
+
+def test_1_a_sweep_folder_refuses_another_config_dir(tmp_path):
+    """--config-dir DIR: an edit of DIR's experiment changes the jobs as an edit of conf/ does: a sweep with
+    complete runs refuses the call after it (one line, every file kept), naming the --config-dir."""
+    mine = tmp_path / "mine"
+    (mine / "experiment").mkdir(parents=True)
+    exp = mine / "experiment" / "mine.yaml"
+    exp.write_text("# @package _global_\ndefaults:\n  - smoke\n  - _self_\nn_gen: 2\n")
+    call = ["--config-dir", str(mine), "experiment=mine", "tracking=none", "seed=0,1", "hydra.sweep.dir=S"]
+    assert app(call, tmp_path).returncode == 0
+    before = results_tree(tmp_path / "S")
+    exp.write_text(exp.read_text().replace("n_gen: 2", "n_gen: 3"))
+    line = one_error_line(app(call, tmp_path))
+    assert "holds 2 complete run(s) of another sweep (made with other files in its --config-dir)" in line, line
+    assert results_tree(tmp_path / "S") == before
+
+
+def test_1_job_folders_numbered_only_and_a_changed_working_folder(tmp_path):
+    """hydra.sweep.subdir=${hydra.job.num} (what the refusals suggest) gives a complete sweep with its report;
+    hydra.job.chdir=true runs a single run and a sweep in their own folders (the lock and the sweep folder are
+    judged from where the call started)."""
+    proc = app([*SMOKE, "tracking=none", "seed=0,1", "hydra.sweep.subdir=${hydra.job.num}", "hydra.sweep.dir=S"],
+               tmp_path)
+    assert proc.returncode == 0 and (tmp_path / "S" / "report.md").is_file(), proc.stderr[-2000:]
+    assert [read_summary(tmp_path / "S" / n)["seed"] for n in ("0", "1")] == [0, 1]
+    one = app([*SMOKE, "tracking=none", "hydra.job.chdir=true", "hydra.run.dir=R"], tmp_path)
+    assert one.returncode == 0 and read_summary(tmp_path / "R") is not None, one.stderr[-2000:]
+    two = app([*SMOKE, "tracking=none", "seed=0,1", "hydra.job.chdir=true", "hydra.sweep.dir=T"], tmp_path)
+    assert two.returncode == 0 and len(runs_below(tmp_path / "T")) == 2, two.stderr[-2000:]
