@@ -39,7 +39,7 @@ from puma_bench.tracking.rerun_tracker import RerunTracker, disable_analytics, i
 
 from . import completion, gathering
 from .callbacks import missing_outputs, print_pending_table, resume_finished
-from .config import ConfigError, check_memory, validate
+from .config import ConfigError, check_memory, memory_free, validate
 from .console import job_say, shown, slow_step
 from .searchpath import register as _register_backend_configs
 
@@ -214,6 +214,7 @@ def check_overrides(overrides: list[str]) -> bool:
     """Validate every config the call would run; True if the experiment sweeps by itself
     (``hydra.sweeper.params``), i.e. the call is a multirun even without ``-m``."""
     sweeps_itself, arms = False, {}
+    free = memory_free()   # once: a long sweep validates thousands of configs
     for cfg in _configs_to_check(overrides):
         if "hydra" in cfg:
             check_hydra_additions(overrides, cfg.hydra)
@@ -224,7 +225,7 @@ def check_overrides(overrides: list[str]) -> bool:
             arms = (hydra_cfg.get("sweeper") or {}).get("arms") or {}
         job = to_plain(OmegaConf.create(plain))
         validate(job)
-        check_memory(job)
+        check_memory(job, free)
     if arms:   # the study sweeper (puma_bench.app.study): every arm's configs too
         from .study import arm_overrides  # after Hydra's plugin scan (tests/test_layers.py, DEFERRED)
 
