@@ -133,7 +133,8 @@ class SweepOutputs(Callback):
         from .runs import index
 
         rows = index([sweep])   # every run's status, verified once, for the stamp and the table
-        stamp["call"] = {"overrides": _call_key(overrides), "conf": conf_digest(), "index": digest,
+        stamp["call"] = {"overrides": _call_key(overrides), "conf": conf_digest(),
+                         "config_dirs": config_dirs_digest(overrides), "index": digest,
                          "complete": all(r["status"] == "complete" for r in rows)}
         results.write_json(stamp, sweep / STAMP)
         print_table(sweep, started, rows)
@@ -207,6 +208,23 @@ def conf_digest() -> str:
     return h.hexdigest()
 
 
+def config_dirs_digest(overrides: list[str]) -> str | None:
+    """SHA-256 of every file in the call's own config folders (``--config-dir``, ``hydra.searchpath``'s
+    ``file://`` entries): an edited experiment of the user's changes the jobs as one of conf/ does."""
+    h, found = hashlib.sha256(), False
+    for o in overrides:
+        if not o.startswith("hydra.searchpath="):
+            continue
+        for entry in o.split("=", 1)[1].strip("[]").split(","):
+            entry = entry.strip().strip("'\"")
+            root = Path(entry.removeprefix("file://"))   # Hydra reads a plain path as file:// too
+            if not entry.startswith("pkg://") and root.is_dir():
+                for f in sorted(p for p in root.rglob("*") if p.is_file()):
+                    found = True
+                    h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest() if found else None
+
+
 def _call_key(overrides) -> list[str]:
     return sorted(o for o in overrides if not o.startswith("-") and not o.startswith("hydra.mode="))
 
@@ -229,7 +247,8 @@ def resume_finished(overrides: list[str]) -> bool:
     try:
         stamp = results.read_json(sweep / STAMP)
         call = stamp["call"]
-        if not call["complete"] or call["overrides"] != _call_key(overrides) or call["conf"] != conf_digest():
+        if not call["complete"] or call["overrides"] != _call_key(overrides) or call["conf"] != conf_digest() \
+                or call.get("config_dirs") != config_dirs_digest(overrides):
             return False
     except (OSError, ValueError, KeyError, TypeError):
         return False

@@ -292,7 +292,8 @@ def _task(cfg: DictConfig) -> float | None:
         die_with_parent()   # a local worker; a Slurm job outlives the submitting process by design
     run_dir = Path(hc.runtime.output_dir)
     sweep_dir = Path(hc.runtime.cwd) / hc.sweep.dir   # relative to where the call started (hydra.job.chdir)
-    if hc.mode == RunMode.MULTIRUN and not run_dir.resolve().is_relative_to(sweep_dir.resolve()):
+    if hc.mode == RunMode.MULTIRUN and (not run_dir.resolve().is_relative_to(sweep_dir.resolve())
+                                        or run_dir.resolve() == sweep_dir.resolve()):
         # a swept value can put ".." into the subdir (${hydra.job.override_dirname}): never a folder outside
         print(f"puma_bench: error: job folder {run_dir} is outside hydra.sweep.dir={hc.sweep.dir}; a swept value "
               "may not hold '..' or '/'", file=sys.stderr)

@@ -7,7 +7,6 @@ exclusively, so two calls in the same second get two folders) and, for a sweep, 
 
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 from typing import Any
@@ -22,7 +21,7 @@ from puma_bench.report.manifest import check as check_output
 from puma_bench.run import results
 from puma_bench.run.results import remove_stale_tmp
 
-from .callbacks import conf_digest, report_question
+from .callbacks import conf_digest, config_dirs_digest, report_question
 from .config import ConfigError
 from .folders import CALL, FolderError, FolderLock, check_target, create_unique
 
@@ -181,22 +180,6 @@ def _call_of(overrides: list[str]) -> list[str]:
     return sorted(o for o in overrides if not o.startswith("-") and not o.lstrip("+~").startswith(skip))
 
 
-def config_dirs_digest(overrides: list[str]) -> str | None:
-    """SHA-256 of every file in the call's own config folders (``--config-dir``, ``hydra.searchpath``'s
-    ``file://`` entries): an edited experiment of the user's changes the jobs as one of conf/ does."""
-    h, found = hashlib.sha256(), False
-    for o in overrides:
-        if not o.startswith("hydra.searchpath="):
-            continue
-        for entry in o.split("=", 1)[1].strip("[]").split(","):
-            root = Path(entry.strip().removeprefix("file://"))
-            if entry.strip().startswith("file://") and root.is_dir():
-                for f in sorted(p for p in root.rglob("*") if p.is_file()):
-                    found = True
-                    h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
-    return h.hexdigest() if found else None
-
-
 def check_sweep_call(folder: Path, overrides: list[str], key: str, base: str | None = None) -> None:
     """FolderError if the sweep folder holds complete runs of another call (other overrides, config files, or
     resolved config ``base``): its job folders are named by job number, so this call's jobs would be written
@@ -216,7 +199,11 @@ def check_sweep_call(folder: Path, overrides: list[str], key: str, base: str | N
     if before is not None and before != call:
         complete = [d for d in results.find_runs([folder]) if (d / results.SUMMARY).is_file()]
         if complete:
-            what = ("the overrides " + " ".join(before.get("overrides") or [])
+            same_but_path = ([o for o in before.get("overrides") or [] if not o.startswith("hydra.searchpath=")]
+                             == [o for o in call["overrides"] if not o.startswith("hydra.searchpath=")])
+            what = ("another --config-dir / hydra.searchpath" if before.get("overrides") != call["overrides"]
+                    and same_but_path else
+                    "the overrides " + " ".join(before.get("overrides") or [])
                     if before.get("overrides") != call["overrides"] else
                     "other files in its --config-dir" if before.get("config_dirs") != call["config_dirs"] else
                     "other config files" if before.get("conf") != call["conf"] else
@@ -266,8 +253,8 @@ def check_job_names(subdir: str, overrides: list[str], exclude: list[str], n_job
                                   "is in hydra.job.config.override_dirname.exclude_keys: jobs would share a folder; "
                                   "put ${hydra.job.num} in the subdir")
             continue
-        value = o.input_line.split("=", 1)[1]
-        if ".." in value.split("/")[1:] or value.split("/")[0].endswith(".."):   # a '..' path segment in the name
+        values = list(o.sweep_string_iterator()) if o.is_sweep_override() else [o.input_line.split("=", 1)[1]]
+        if any(".." in v.split("/")[1:] or v.endswith("..") for v in values):   # a '..' path segment in the name
             raise ConfigError(f"hydra.sweep.subdir names the jobs by their overrides, and {o.input_line} holds a "
                               "'../': its job folder would lie outside the sweep; give the value without it, or name "
                               "the jobs by number only: hydra.sweep.subdir='${hydra.job.num}'")
@@ -285,6 +272,12 @@ def check_hydra_files(hydra_cfg) -> None:
     if name != "puma_bench":
         raise ConfigError(f"hydra.job.name must be puma_bench (the job's log, puma_bench.log, in its run folder), "
                           f"got {name!r}")
+    handlers = (OmegaConf.to_container(hydra_cfg.job_logging, resolve=False) or {}).get("handlers") or {}
+    for hname, handler in handlers.items():
+        filename = handler.get("filename") if isinstance(handler, dict) else None
+        if filename is not None and filename != "${hydra.runtime.output_dir}/${hydra.job.name}.log":
+            raise ConfigError(f"hydra.job_logging.handlers.{hname}.filename must be the run folder's log "
+                              f"(${{hydra.runtime.output_dir}}/${{hydra.job.name}}.log), got {filename!r}")
 
 
 __all__ = ["FolderError", "claim", "check_subdir", "check_job_names", "count_jobs", "check_launcher"]

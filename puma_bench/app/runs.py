@@ -299,16 +299,18 @@ def write_csv(rows: list[dict[str, Any]], path, columns=None) -> Path | None:
     """The rows as CSV (``columns``, default :func:`columns_of`; empty cells for missing values) into
     ``path``, or standard output for ``-`` (then None)."""
     columns = columns or columns_of(rows)
-    fh = sys.stdout if str(path) == "-" else _open_new(path)
-    try:
+
+    def write(fh) -> None:
         w = csv.writer(fh)
         w.writerow(columns)
         for r in rows:
             w.writerow(["" if _cell(r, c) is None else _cell_out(_cell(r, c)) for c in columns])
-    finally:
-        if fh is not sys.stdout:
-            fh.close()
-    return None if fh is sys.stdout else Path(path)
+
+    if str(path) == "-":
+        write(sys.stdout)
+        return None
+    _write_new(path, write)
+    return Path(path)
 
 
 def write_json(rows: list[dict[str, Any]], path, columns=None) -> Path | None:
@@ -318,15 +320,18 @@ def write_json(rows: list[dict[str, Any]], path, columns=None) -> Path | None:
     if str(path) == "-":
         sys.stdout.write(text)
         return None
-    with _open_new(path) as fh:
-        fh.write(text)
+    _write_new(path, lambda fh: fh.write(text))
     return Path(path)
 
 
-def _open_new(path):
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return open(path, "w", newline="")
+def _write_new(path, write) -> None:
+    """``write(fh)`` into ``path`` through a temporary name and a rename (results.write_atomic): a file that
+    shares its inode with another (a hard link into a run folder) is replaced, never truncated in place."""
+    def to(tmp):
+        with open(tmp, "w", newline="") as fh:
+            write(fh)
+
+    results.write_atomic(Path(path), to)
 
 
 def check_export(path: str, flag: str) -> None:

@@ -3,6 +3,7 @@ incomplete), its filters and its CSV."""
 
 import csv
 import json
+import os
 import subprocess
 import sys
 
@@ -131,6 +132,13 @@ def test_an_export_never_lands_on_a_run_file(folders):
             proc.stderr
         assert proc.stdout == ""
     assert {p: p.read_bytes() for p in [*run.rglob("*"), *sweep.glob("*")] if p.is_file()} == before
+    # a hard link to a run's file (no link to see): the export replaces the name, the run's file is untouched
+    hard = root / "hard.csv"
+    hard.unlink(missing_ok=True)
+    os.link(run / "summary.json", hard)
+    assert runs(root, "--csv", "hard.csv").returncode == 0
+    assert {p: p.read_bytes() for p in [*run.rglob("*"), *sweep.glob("*")] if p.is_file()} == before
+    assert "status" in next(csv.reader(hard.read_text().splitlines()))   # the export, under the link's name
 
 
 def test_the_failed_sweep_ends_with_its_job_table(folders):

@@ -351,6 +351,11 @@ BAD = {
     "a path value in a job's name": (["tracking=rerun", "tracking.url=a,../../../esc"],
                                      "and tracking.url=a,../../../esc holds a '../': its job folder would lie outside "
                                      "the sweep"),
+    "a swept value ending in /.. in a job's name": (
+        ["tracking=rerun", "tracking.url=x/..,a", "hydra.job.config.override_dirname.exclude_keys=[tracking]"],
+        "and tracking.url=x/..,a holds a '../'"),
+    "the job's log into a user's file": (["hydra.job_logging.handlers.file.filename=/tmp/user.log"],
+                                         "hydra.job_logging.handlers.file.filename must be the run folder's log"),
     "a name separator with a path": (["seed=0,1", "hydra.job.config.override_dirname.kv_sep=/../../",
                                       "hydra.sweep.subdir=${hydra.job.override_dirname}"],
                                      "hydra.job.config.override_dirname.kv_sep must not hold a path separator"),
@@ -711,6 +716,14 @@ def test_1_a_sweep_folder_refuses_another_config_dir(tmp_path):
     line = one_error_line(app(call, tmp_path))
     assert "holds 2 complete run(s) of another sweep (made with other files in its --config-dir)" in line, line
     assert results_tree(tmp_path / "S") == before
+    # the same folder as a plain hydra.searchpath entry (Hydra reads it as file://), default launcher
+    plain = ["experiment=mine", "tracking=none", "seed=0,1", "hydra.sweep.dir=P", f"hydra.searchpath=[{mine}]"]
+    assert app(plain, tmp_path).returncode == 0
+    before = results_tree(tmp_path / "P")
+    exp.write_text(exp.read_text().replace("n_gen: 3", "n_gen: 4"))
+    line = one_error_line(app(plain, tmp_path))
+    assert "holds 2 complete run(s) of another sweep (made with other files in its --config-dir)" in line, line
+    assert results_tree(tmp_path / "P") == before
 
 
 def test_1_job_folders_numbered_only_and_a_changed_working_folder(tmp_path):
