@@ -10,7 +10,6 @@ and the allowed range, and exits with status 2.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import itertools
 import re
@@ -41,6 +40,14 @@ from . import completion, gathering
 from .callbacks import missing_outputs, print_pending_table, resume_finished
 from .config import ConfigError, check_memory, memory_free, validate
 from .console import job_say, shown, slow_step
+from .hydra_keys import (  # noqa: F401 (UsageError, _interrupted re-exported)
+    UsageError,
+    _interrupted,
+    check_config_flags,
+    check_hydra_additions,
+    check_hydra_sweeps,
+    explain,
+)
 from .searchpath import register as _register_backend_configs
 
 _RANGE = re.compile(r"^(?P<key>[+~]{0,2}[A-Za-z_][\w./@-]*)=(?P<a>-?\d+)\.\.(?P<b>-?\d+)$")
@@ -49,10 +56,6 @@ _NO_VALIDATION = {"--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i",
                   "--version"}
 _CONFIG_DIR = {"--config-dir", "-cd"}   # validated and claimed as any call: the dir joins the search path
 _MULTIRUN = {"-m", "--multirun"}
-
-
-class UsageError(ValueError):
-    pass
 
 
 def rewrite_ranges(args: list[str], multirun: bool = True) -> list[str]:
@@ -131,18 +134,6 @@ def check_sweeper(overrides: list[str]) -> None:
             raise UsageError("hydra/sweeper=optuna: Hydra's Optuna sweeper plugin requires optuna < 3 and puma_bench "
                              "optuna >= 5, so it cannot be installed here; use backend=optuna (e.g. backend=optuna "
                              "algorithm=tpe seed=0..9) to tune with Optuna")
-
-
-def check_hydra_sweeps(overrides: list[str]) -> None:
-    """A sweep of one of Hydra's own keys (``+hydra.sweeper.params.seed=0,1``) is refused in one line, before
-    any folder exists (Hydra refuses it only after the pre-flight made the sweep folder)."""
-    for o in OverridesParser.create().parse_overrides(overrides):
-        key = o.get_key_element().lstrip("+~")
-        if o.is_sweep_override() and key.startswith(("hydra.", "hydra/")):
-            name, value = key.removeprefix("hydra.sweeper.params."), o.input_line.split("=", 1)[1]
-            hint = (f"; to sweep {name}, write {name}={value} or quote the value: "
-                    f"{o.input_line.split('=', 1)[0]}='{value}'" if name != key else "")
-            raise UsageError(f"{o.input_line}: Hydra's own settings cannot be swept{hint}")
 
 
 def _configs_to_check(overrides: list[str]):
@@ -235,53 +226,6 @@ def check_overrides(overrides: list[str]) -> bool:
                 plain.pop("hydra", None)
                 validate(to_plain(OmegaConf.create(plain)))
     return sweeps_itself
-
-
-def check_hydra_additions(overrides: list[str], hydra_cfg: DictConfig) -> None:
-    """``+hydra.KEY=...`` may add to Hydra's open maps (``hydra.sweeper.params``, ``hydra.job.env_set``,
-    ``hydra.callbacks``), not a key to one of its fixed sections: Hydra would store it and nothing would read
-    it (``+hydra.foo=1``). ConfigError naming the key and the section's keys."""
-    for o in OverridesParser.create().parse_overrides(overrides):
-        key = o.get_key_element().lstrip("+")
-        if not o.get_key_element().startswith("+") or not key.startswith("hydra."):
-            continue
-        path = key[len("hydra."):].split(".")
-        node = hydra_cfg
-        for part in path[:-1]:
-            node = node.get(part) if isinstance(node, DictConfig) else None
-        if not isinstance(node, DictConfig):
-            continue   # Hydra says what is wrong with it
-        kind = OmegaConf.get_type(node)   # the node composed with the addition: its dataclass says what it holds
-        if dataclasses.is_dataclass(kind) and path[-1] not in (fields := {f.name for f in dataclasses.fields(kind)}):
-            parent = ".".join(["hydra", *path[:-1]])
-            raise ConfigError(f"unknown key 'hydra.{'.'.join(path)}' (added with +): {parent} has no such key and "
-                              f"nothing would read it; allowed: {', '.join(sorted(fields))}")
-
-
-def check_config_flags(args: list[str]) -> None:
-    """``--config-path`` / ``--config-name`` replace the suite's own config (conf/config.yaml), which every run
-    and its validation need: refused in one line (``--config-dir DIR`` adds a user's configs, validated)."""
-    for a in args:
-        flag = a.partition("=")[0]
-        if flag in ("--config-path", "-cp", "--config-name", "-cn"):
-            raise UsageError(f"{flag}: puma_bench runs its own config (conf/config.yaml); add your own experiments "
-                             "and groups with --config-dir DIR, which is validated like any call")
-
-
-_NOT_SWEPT = re.compile(r"Could not override 'hydra\.sweeper\.params\.(?P<key>[^']+)'")
-
-
-def explain(err: Exception, overrides: list[str]) -> str:
-    """The one line for a validation error: Hydra's own, but where its hint would lead astray."""
-    text = " ".join(str(err).split())
-    m = _NOT_SWEPT.search(text)
-    if m:   # Hydra's hint (+hydra.sweeper.params.KEY=0) drops the sweep and fails next
-        key = m["key"]
-        given = f"hydra.sweeper.params.{key}="
-        value = next((o.split("=", 1)[1] for o in overrides if o.lstrip("+").startswith(given)), "a,b")
-        return (f"hydra.sweeper.params.{key}: this experiment sweeps no {key} by itself, so there is nothing to "
-                f"replace; sweep it directly: {key}={value} (quoted in a shell), or {key}=a..b for a range")
-    return text
 
 
 def _task(cfg: DictConfig) -> float | None:
@@ -398,18 +342,6 @@ _app = hydra.main(version_base="1.3", config_path=str(conf_dir()), config_name="
 
 
 _HELD = []   # the call's folder lock (a sweep's, or a single run's), held until the process exits
-
-
-def _interrupted(err: BaseException | None) -> bool:
-    """True if ``err`` is a KeyboardInterrupt or was raised while handling one (OmegaConf's clean-up of a
-    half-built node fails on it and raises its own error instead)."""
-    seen = set()
-    while err is not None and id(err) not in seen:
-        if isinstance(err, KeyboardInterrupt):
-            return True
-        seen.add(id(err))
-        err = err.__cause__ or err.__context__
-    return False
 
 
 def config_dir_overrides(args: list[str]) -> tuple[list[str], list[str]]:
