@@ -709,21 +709,16 @@ def test_1_a_sweep_folder_refuses_another_config_dir(tmp_path):
     (mine / "experiment").mkdir(parents=True)
     exp = mine / "experiment" / "mine.yaml"
     exp.write_text("# @package _global_\ndefaults:\n  - smoke\n  - _self_\nn_gen: 2\n")
-    call = ["--config-dir", str(mine), "experiment=mine", "tracking=none", "seed=0,1", "hydra.sweep.dir=S"]
-    assert app(call, tmp_path).returncode == 0
-    before = results_tree(tmp_path / "S")
-    exp.write_text(exp.read_text().replace("n_gen: 2", "n_gen: 3"))
-    line = one_error_line(app(call, tmp_path))
-    assert "holds 2 complete run(s) of another sweep (made with other files in its --config-dir)" in line, line
-    assert results_tree(tmp_path / "S") == before
-    # the same folder as a plain hydra.searchpath entry (Hydra reads it as file://), default launcher
+    given = ["--config-dir", str(mine), "experiment=mine", "tracking=none", "seed=0,1", "hydra.sweep.dir=S"]
+    # and the same folder as a plain hydra.searchpath entry (Hydra reads it as file://), default launcher
     plain = ["experiment=mine", "tracking=none", "seed=0,1", "hydra.sweep.dir=P", f"hydra.searchpath=[{mine}]"]
-    assert app(plain, tmp_path).returncode == 0
-    before = results_tree(tmp_path / "P")
-    exp.write_text(exp.read_text().replace("n_gen: 3", "n_gen: 4"))
-    line = one_error_line(app(plain, tmp_path))
-    assert "holds 2 complete run(s) of another sweep (made with other files in its --config-dir)" in line, line
-    assert results_tree(tmp_path / "P") == before
+    for call, sweep, n_gen in ((given, "S", 2), (plain, "P", 3)):
+        assert app(call, tmp_path).returncode == 0
+        before = results_tree(tmp_path / sweep)
+        exp.write_text(exp.read_text().replace(f"n_gen: {n_gen}", f"n_gen: {n_gen + 1}"))
+        line = one_error_line(app(call, tmp_path))
+        assert "holds 2 complete run(s) of another sweep (made with other files in its --config-dir)" in line, line
+        assert results_tree(tmp_path / sweep) == before
 
 
 def test_1_job_folders_numbered_only_and_a_changed_working_folder(tmp_path):
