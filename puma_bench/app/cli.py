@@ -297,7 +297,8 @@ def _prepare(cfg: DictConfig, hc, run_dir: Path) -> Job | float:
         light = hc.mode == RunMode.MULTIRUN and is_light(plain["tracking"], hc.job.num)  # a big sweep stays small
         trackers.append(RerunTracker(plain["tracking"], light=light))
     command = " ".join(["python -m puma_bench", *hc.overrides.task])
-    return Job(plain=plain, run_dir=run_dir, trackers=trackers, config_yaml=OmegaConf.to_yaml(cfg), command=command,
+    config_yaml = OmegaConf.to_yaml(cfg) if trackers else ""   # only trackers show it (.hydra/ has the file)
+    return Job(plain=plain, run_dir=run_dir, trackers=trackers, config_yaml=config_yaml, command=command,
                digest=digest, job_num=job_num)
 
 

@@ -1052,15 +1052,24 @@ def closed_loop(scenario: Scenario, X: np.ndarray, *, record: bool = False, num_
 # ----------------------------------------------------------------------------------------------
 # Compilation helpers for the CLI
 # ----------------------------------------------------------------------------------------------
+# the kernels found in numba's cache by this process (or the one it was forked from): a cache entry is never
+# removed while a process runs, and reading it again costs about 50 ms, paid by every job of a lockstep group
+# before the group's first kernel call
+_FOUND_CACHED: set[bool] = set()
+
+
 def is_compiled_cached(parallel: bool = False) -> bool:
     """True if the kernel's machine code (serial, or parallel) is already in numba's cache or loaded."""
     fn = _closed_loop_parallel if parallel else _closed_loop_serial
-    if fn.signatures:
+    if fn.signatures or parallel in _FOUND_CACHED:
         return True
     try:
-        return bool(fn._cache.load_overload(_signature(), fn.targetctx) is not None)
+        found = fn._cache.load_overload(_signature(), fn.targetctx) is not None
     except Exception:  # pragma: no cover - numba internals changed
         return False
+    if found:
+        _FOUND_CACHED.add(parallel)
+    return found
 
 
 def _signature():
