@@ -20,9 +20,9 @@
 # The report's design section recomputes both from the family it tested.
 #
 # Budget, measured on this 2-core machine (AMD EPYC, AVX2): `python -m puma_bench experiment=study` from an
-# empty folder ran the 5,986 runs and 5,732,544 evaluations below in 88 min 40 s wall (runs ~74 min with
-# other work on the machine, validity of the 5 problems and the report ~15 min, of it 510 s the report's
-# statistics); the kernel alone beside it needs 44 min 43 s for them (its last line). Evaluations per run:
+# empty folder ran the 5,986 runs and 5,732,544 evaluations below in 92 min 59 s wall on a quiet machine (runs
+# 75 min, validity of the 5 problems and the report 18 min, of it 480 s the report's statistics); the kernel
+# alone beside it needs 42 min 28 s for them (its last line: 46 % of the wall; docs/speed.md). Evaluations per run:
 # pop_size x (n_gen + 1).
 #   grid     3 families x 73 seeds x sum(pop) x sum(n_gen + 1) = 219 x 120 x 124 = 3,258,720
 #   random   73 seeds x 14,880                                                  = 1,086,240
