@@ -20,7 +20,7 @@ attribute, not pickled.
 
 from __future__ import annotations
 
-import pickle
+import copy
 from typing import Any
 
 from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
@@ -41,7 +41,7 @@ def _plain(o: Override) -> bool:
 class ComposeOnceLoader(ConfigLoaderImpl):
     """Hydra's config loader; sweep configs differing only in :data:`PLAIN_KEYS` values composed once."""
 
-    _templates: dict[tuple, bytes] = {}
+    _templates: dict[tuple, DictConfig] = {}
     _parser: OverridesParser | None = None
 
     def load_sweep_config(self, master_config: DictConfig, sweep_overrides: list[str]) -> DictConfig:
@@ -58,10 +58,9 @@ class ComposeOnceLoader(ConfigLoaderImpl):
         template = cls._templates.get(key)
         if template is None:
             cfg = super().load_sweep_config(master_config, sweep_overrides)
-            # kept pickled: unpickling makes the job's own copy in about 2/3 of a deepcopy's time
-            cls._templates[key] = pickle.dumps(cfg)
+            cls._templates[key] = copy.deepcopy(cfg)
             return cfg
-        cfg = pickle.loads(template)
+        cfg = copy.deepcopy(template)
         with open_dict(cfg):
             for name, o in plain.items():
                 cfg[name] = o.value()
