@@ -147,7 +147,10 @@ def write_study_report(paths, out, cfg: Mapping[str, Any], question: Mapping[str
     cfg = check(cfg, STUDY, "study")
     study_question(question)   # before any work: the grid needs its baseline family
     validity, simulate = cfg["validity"], cfg["simulate"]
+    t0 = time.perf_counter()
     loaded = load_runs(paths)      # read and verified once: the report is built from the same runs
+    stages = {"loading": time.perf_counter() - t0}
+    t0 = time.perf_counter()
     problems = sorted({(r.robot, r.scenario) for r in loaded[0]})
     pre = []
     power = {"a12": cfg["a12"], "power": cfg["power"], "alpha": cfg["alpha"]}
@@ -171,13 +174,15 @@ def write_study_report(paths, out, cfg: Mapping[str, Any], question: Mapping[str
             fixed[(scenario, robot)] = fixed_baselines(robot, scenario)
         except (KeyError, ValueError, FileNotFoundError) as err:
             pre.append(f"- fixed baselines of {robot} / {scenario} not computed: {err}")
+    stages["validity and fixed baselines"] = time.perf_counter() - t0
     command = command or "python -m puma_bench.study " + " ".join(str(p) for p in paths) + f" --out {out}"
     appendix = {"validity": ("the validity check of every problem", "\n".join(pre))} if pre else {}
     preamble = ("## Validity\n\n" + "\n".join(summary) + "\n") if summary else ""
     return build_report(list(paths), out, compare=tuple(question["compare"]), baseline=question["baseline"],
                         simulate=simulate, preamble=preamble, appendix=appendix, power=power,
                         fixed_baselines=fixed, grid=True, problem_notes=notes,
-                        equivalence_margin=cfg["margin"], title="The study", command=command, loaded=loaded)
+                        equivalence_margin=cfg["margin"], title="The study", command=command, loaded=loaded,
+                        stages=stages)
 
 
 def study_question(question: Mapping[str, Any]) -> None:

@@ -282,9 +282,11 @@ def section_e2e(args) -> None:
 
 def section_hv(args) -> None:
     """The Monte Carlo HV of one set, as the report and a run's archive compute it: which of 2^16 uniform
-    samples some point weakly dominates, with the sorted-prefix kernel (``weakly_dominated``) against the
-    plain in-order scan (``first_dominators >= 0``, the kernel before it), on random six-objective fronts of
-    a study archive's sizes; the answers are checked equal."""
+    samples some point weakly dominates. The report's kernel (``weakly_dominated(parallel=True)``: bitsets of
+    the rows, every core) against the sorted-prefix row scan (``weakly_dominated``, the calling thread: a run's
+    archive, and the report's kernel before the bitsets) and the plain in-order scan (``first_dominators >= 0``,
+    every core: the kernel before both), on random six-objective fronts of a study archive's sizes; the answers
+    are checked equal."""
     from puma_bench.indicators.dominance import first_dominators, weakly_dominated
 
     rng = np.random.default_rng(0)
@@ -292,12 +294,14 @@ def section_hv(args) -> None:
     for n in (100, 1000, 3000):
         U = np.abs(rng.normal(size=(n, 6)))
         Z = 0.3 + 0.7 * U / np.linalg.norm(U, axis=1, keepdims=True)   # a front near a sphere, inside the box
-        assert (weakly_dominated(Z, S, parallel=True) == (first_dominators(Z, S, parallel=True) >= 0)).all()
+        want = first_dominators(Z, S, parallel=True) >= 0
+        assert (weakly_dominated(Z, S, parallel=True) == want).all() and (weakly_dominated(Z, S) == want).all()
         old = _best_time(lambda: first_dominators(Z, S, parallel=True), args.repeats)
+        prefix = _best_time(lambda: weakly_dominated(Z, S), args.repeats)
         new = _best_time(lambda: weakly_dominated(Z, S, parallel=True), args.repeats)
-        print(f"== MC HV, {n} points x 2^16 samples: in-order scan {old * 1e3:.1f} ms, sorted prefix "
-              f"{new * 1e3:.1f} ms, ratio {old / new:.1f}x (best of {args.repeats}, load average "
-              f"{os.getloadavg()[0]:.1f})")
+        print(f"== MC HV, {n} points x 2^16 samples: in-order scan {old * 1e3:.1f} ms (every core), sorted prefix "
+              f"{prefix * 1e3:.1f} ms (one thread), bitsets {new * 1e3:.1f} ms (every core): bitsets "
+              f"{old / new:.1f}x the in-order scan (best of {args.repeats}, load average {os.getloadavg()[0]:.1f})")
 
 
 SECTIONS = {"kernel": section_kernel, "compile": section_compile, "optimizer": section_optimizer,

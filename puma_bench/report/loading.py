@@ -171,15 +171,19 @@ def load_run(d: Path) -> Run | Skipped:
         return Skipped(d, "summary.json is not an object", err)
     if summary.get("status") != "complete":
         return Skipped(d, f"status is {summary.get('status')!r}, not 'complete'", err)
-    status, why = results.run_status(d)   # sizes + SHA-256 of summary.json's files, tables against the schema
+    # sizes + SHA-256 of summary.json's files, tables against the schema; the tables it read are the ones used
+    status, why, _, tables = results.read_verified(d)
     if status != "complete":
         return Skipped(d, f"corrupt: {why}" if status == "corrupt" else why, err)
     try:
         n_obj = summary.get("n_obj")
         n_obj = int(n_obj) if n_obj is not None else None
-        arch = results.read_table(d, schema.ARCHIVE, n_obj)
+        # the verification read the tables for the summary's n_obj: the same tables, unless it gave none
+        same = isinstance(summary.get("n_obj"), int)
+        arch = tables[schema.ARCHIVE] if same else results.read_table(d, schema.ARCHIVE, n_obj)
         n_obj = sum(1 for c in arch.columns if c in schema.objective_names(len(arch.columns)))
-        pop = results.read_table(d, schema.POPULATION, n_obj)
+        same = same and summary["n_obj"] == n_obj
+        pop = tables[schema.POPULATION] if same else results.read_table(d, schema.POPULATION, n_obj)
         ocols = schema.objective_names(n_obj)
     except Exception as exc:  # noqa: BLE001 - any unreadable table makes the run unusable
         return Skipped(d, f"unreadable tables: {exc.__class__.__name__}: {' '.join(str(exc).split())[:200]}", err)
@@ -201,15 +205,16 @@ def load_run(d: Path) -> Run | Skipped:
     ok &= ~div
     PF = PF[ok]
 
-    history = None
-    if (d / schema.HISTORY).is_file():
+    history = tables.get(schema.HISTORY) if same else None
+    if history is None and (d / schema.HISTORY).is_file():
         try:
             history = results.read_table(d, schema.HISTORY, n)
-            num = history.select_dtypes("number")
-            counts["history_nonfinite_cells"] = int((~np.isfinite(num.to_numpy(dtype=float))).sum())
         except Exception:  # noqa: BLE001
             history = None
             counts["history_unreadable"] = 1
+    if history is not None:
+        num = history.select_dtypes("number")
+        counts["history_nonfinite_cells"] = int((~np.isfinite(num.to_numpy(dtype=float))).sum())
 
     n_evals = summary.get("n_evals")
     try:

@@ -51,7 +51,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
                  preamble: str = "", fixed_baselines: dict | None = None, grid: bool = False,
                  equivalence_margin: float = 0.06, problem_notes: dict | None = None,
                  figure_workers: int | str = "auto", design: str = "", appendix: dict | None = None,
-                 loaded: tuple | None = None,
+                 loaded: tuple | None = None, stages: dict | None = None,
                  power: dict | None = None) -> Path:
     """Read every run below ``paths`` and write ``out`` (markdown: the answer first), its appendices
     ``<stem>_<section>.md`` (and ``<stem>_suite.md``, ``<stem>_commands.md``), ``<stem>_files/`` (PNGs),
@@ -70,7 +70,9 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     {label: (n_obj,) objectives}}: per configuration, the share of runs that found a controller dominating
     each, and their HV as rows of the CSV), ``grid`` (accepted for the study: the heatmaps are drawn for
     any block of tests that forms a pop x gen grid), ``problem_notes`` ({"scenario / robot": text}
-    stated in the answer, e.g. a failed validity check).
+    stated in the answer, e.g. a failed validity check), ``loaded`` (:func:`.loading.load_runs` of ``paths``,
+    read by the caller) and ``stages`` ({name: seconds} of the caller's work for the report, its loading among
+    them: the first items of the report's time line).
 
     ``figure_workers``: processes that draw the PNGs while the report goes on (``auto``: one per core,
     at most 4, none on one core; 0: drawn here; :func:`.figures.drawing`). The files are the same bytes."""
@@ -102,7 +104,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
             command += f" --hv-method {hv_method}"
         if hv_scale != "reference":
             command += f" --hv-scale {hv_scale}"
-    timings: dict = {}
+    timings: dict = dict(stages or {})   # the caller's own stages before (s): the study's loading, validity
 
     workers = fg.figure_workers() if figure_workers == "auto" else int(figure_workers)
     appendices: list[tuple[str, str]] = []   # (file name, what it holds)
@@ -110,7 +112,8 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     with fg.drawing(workers) as in_workers:
         t0 = time.perf_counter()
         runs, skipped = loaded if loaded is not None else load_runs(paths)
-        timings["loading"] = time.perf_counter() - t0
+        if loaded is None:
+            timings["loading"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         uncompared = an.grouping(runs, opts)   # config keys the runs vary beyond the compared factors
         switched = []
@@ -238,7 +241,7 @@ def build_report(paths, out=None, *, compare=("operators",), baseline=None, hv_m
     H += [f"- [{n}]({n}): {what}" for n, what in appendices]
     H.append(f"- [{csv.name}]({csv.name}): the long table, one row per run × indicator × budget ({len(df)} rows"
              + (f"; {dropped} non-finite values left out" if dropped else "") + ")\n")
-    total = time.perf_counter() - t_start
+    total = time.perf_counter() - t_start + sum((stages or {}).values())
     F = [f"Report time: {total:.1f} s (" + ", ".join(f"{k} {v:.1f} s" for k, v in timings.items()) + ").\n"]
     F += footer(sections, runs, command, opts, commit)
     write_text("\n".join(H + [""] + F) + "\n", out)

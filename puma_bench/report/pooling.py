@@ -18,6 +18,7 @@ from pathlib import Path
 import yaml
 
 from puma_bench.core import flat
+from puma_bench.run import results
 
 IGNORED_PREFIXES = ("seed", "tracking", "print_every", "output_root", "num_threads", "experiment_name", "study",
                     "hydra")
@@ -53,7 +54,7 @@ def run_values(path: Path) -> dict:
     loading (``Run.config``); :func:`flat_config` derives the compared form from it."""
     f = Path(path) / ".hydra" / "config.yaml"
     try:
-        d = yaml.load(f.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+        d = yaml.load(f.read_text(), Loader=results.YAML_LOADER)
     except (OSError, yaml.YAMLError):
         return {}
     return flat.flatten(d) if isinstance(d, dict) else {}

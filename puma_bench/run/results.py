@@ -27,7 +27,12 @@ from puma_bench.core.schema import ERROR, SUMMARY, TABLES
 
 __all__ = ["ERROR", "SUMMARY", "TABLES", "write_table", "write_run", "write_json", "read_table", "read_summary",
            "read_json", "write_bytes", "config_digest", "clear_partial", "tmp_path", "file_record", "run_status",
-           "verify_files", "remove_stale_tmp", "TMP_SUFFIX", "find_runs", "read_run_config"]
+           "verify_files", "remove_stale_tmp", "TMP_SUFFIX", "find_runs", "read_run_config", "read_verified"]
+
+#: PyYAML's libyaml parser where the wheel has it: a run's .hydra/config.yaml parsed in pure Python took 49 ms,
+#: the largest part of verifying a run (measured on the study's runs); both parsers read the same documents
+#: from the plain YAML Hydra writes
+YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 #: every temporary file the suite writes ends so; nothing a user keeps is named like this
 TMP_SUFFIX = ".puma_bench.tmp"
@@ -236,18 +241,20 @@ def _validate(df: pd.DataFrame, table: str, n_joints: int) -> None:
     """ValueError unless ``df`` holds the schema's dtypes, finite numbers, IAE >= 0 and no duplicate
     rows (history: one row per generation; a final population may hold clones, so it is exempt)."""
     want = schema.columns(table, n_joints)
-    wrong = {c: str(df[c].dtype) for c, d in want.items() if str(df[c].dtype) != d}
+    dtypes = df.dtypes   # one lookup: column by column, the checks were most of a run's verification
+    wrong = {c: str(dtypes[c]) for c, d in want.items() if str(dtypes[c]) != d}
     if wrong:
         raise ValueError(f"{table}: dtypes differ from the schema: " +
                          ", ".join(f"{c} is {t}, not {want[c]}" for c, t in list(wrong.items())[:4]))
     if len(df) == 0:
         raise ValueError(f"{table}: no rows")
     num = [c for c, d in want.items() if d == "float64"]
-    bad = [c for c in num if not np.isfinite(df[c].to_numpy()).all()]
+    values = df[num].to_numpy(dtype=float) if num else np.zeros((len(df), 0))
+    bad = [c for c, ok in zip(num, np.isfinite(values).all(0)) if not ok]
     if bad:
         raise ValueError(f"{table}: non-finite values in {bad[:4]}")
-    iae = [c for c in want if c.startswith("iae")]
-    neg = [c for c in iae if (df[c].to_numpy() < 0).any()]
+    iae = [c for c in want if c.startswith("iae")]   # float64 columns of the schema (the dtypes are checked)
+    neg = [c for c, below in zip(num, (values < 0).any(0)) if below and c in iae]
     if neg:
         raise ValueError(f"{table}: negative IAE in {neg[:4]} (an integrated absolute error is >= 0)")
     if table == schema.HISTORY and df["generation"].duplicated().any():
@@ -296,6 +303,24 @@ def _identity(run_dir: Path) -> tuple | None:
 
 
 def _status(run_dir: Path) -> tuple[str, str, dict | None]:
+    status, reason, summary, _ = _status_tables(run_dir)
+    return status, reason, summary
+
+
+def read_verified(run_dir: Path) -> tuple[str, str, dict | None, dict[str, pd.DataFrame]]:
+    """:func:`status_and_summary` and, for a complete run, the tables its verification read (``{name:
+    DataFrame}``, checked against the schema; {} otherwise): a reader of the run's tables (the report's
+    loading) gets them from the one verification instead of reading and checking them a second time."""
+    run_dir = Path(run_dir)
+    status, reason, summary, tables = _status_tables(run_dir)
+    if status == "complete" and not tables:   # remembered from an earlier verification: the same bytes
+        n_obj = summary.get("n_obj")
+        n_obj = int(n_obj) if isinstance(n_obj, int) else None
+        tables = {t: read_table(run_dir, t, n_obj) for t in TABLES if (run_dir / t).is_file()}
+    return status, reason, summary, tables
+
+
+def _status_tables(run_dir: Path) -> tuple[str, str, dict | None, dict[str, pd.DataFrame]]:
     """The verification, done once per state of the folder in a process. A sweep's end verifies every
     run three times (the merge, the report, the jobs' table): a folder in which no file was added,
     removed, replaced (our writers rename: a new inode), resized or touched since it was verified
@@ -308,17 +333,17 @@ def _status(run_dir: Path) -> tuple[str, str, dict | None]:
     key = _identity(run_dir)
     hit = _VERIFIED.get(key) if key is not None else None
     if hit is not None:
-        return "complete", "", json.loads(json.dumps(hit))   # a copy: the caller may change it
-    status, reason, summary = _verify(run_dir)
+        return "complete", "", json.loads(json.dumps(hit)), {}   # a copy: the caller may change it
+    status, reason, summary, tables = _verify(run_dir)
     settled = key is not None and all(f[3] < t0 - _SETTLED_NS for f in key[1])
     if status == "complete" and settled and key == _identity(run_dir):   # unchanged while read
         if len(_VERIFIED) >= _VERIFIED_MAX:
             _VERIFIED.clear()
         _VERIFIED[key] = json.loads(json.dumps(summary))
-    return status, reason, summary
+    return status, reason, summary, tables
 
 
-def _verify(run_dir: Path) -> tuple[str, str, dict | None]:
+def _verify(run_dir: Path) -> tuple[str, str, dict | None, dict[str, pd.DataFrame]]:
     unreadable = None
     try:
         summary = read_json(run_dir / SUMMARY)
@@ -333,42 +358,43 @@ def _verify(run_dir: Path) -> tuple[str, str, dict | None]:
                 msg = f"{err.get('type')}: {' '.join(str(err.get('message', '')).split())}"[:200]
             except (OSError, ValueError, AttributeError):
                 msg = f"{ERROR} unreadable"
-            return "failed", msg, None   # a run that failed says so, whatever it left half-written
+            return "failed", msg, None, {}   # a run that failed says so, whatever it left half-written
         if unreadable:
-            return "corrupt", unreadable, None
+            return "corrupt", unreadable, None, {}
         if summary is None:
-            return "incomplete", f"no {SUMMARY} (running, killed or not a run)", None
-        return "incomplete", f"{SUMMARY} status is {summary.get('status')!r}" if isinstance(summary, dict) \
-            else f"{SUMMARY} is not an object", None
+            return "incomplete", f"no {SUMMARY} (running, killed or not a run)", None, {}
+        return "incomplete", (f"{SUMMARY} status is {summary.get('status')!r}" if isinstance(summary, dict)
+                              else f"{SUMMARY} is not an object"), None, {}
     if "files" not in summary:   # without its checksums nothing in the folder could be verified
-        return "corrupt", f"{SUMMARY} lists no files (their sizes and SHA-256): the run cannot be verified", None
-    mismatch = verify_files(run_dir, summary) or _labels_differ(run_dir, summary)
+        return "corrupt", f"{SUMMARY} lists no files (their sizes and SHA-256): the run cannot be verified", None, {}
+    cfg = read_run_config(run_dir)   # parsed once, for the labels and the tables' shape
+    mismatch = verify_files(run_dir, summary) or _labels_differ(summary, cfg)
     if mismatch:
-        return "corrupt", mismatch, None
+        return "corrupt", mismatch, None, {}
     n_obj = summary.get("n_obj")
     tables = {}
     for table in TABLES:
         if not (run_dir / table).is_file():
             if table == schema.HISTORY and "files" in summary:   # written without history (synthetic runs)
                 continue
-            return "corrupt", f"{table}: missing", None
+            return "corrupt", f"{table}: missing", None, {}
         try:
             tables[table] = read_table(run_dir, table, int(n_obj) if isinstance(n_obj, int) else None)
         except ValueError as exc:  # the schema's checks: the message names the table
-            return "corrupt", " ".join(str(exc).split())[:200], None
+            return "corrupt", " ".join(str(exc).split())[:200], None, {}
         except Exception as exc:  # noqa: BLE001 - pyarrow raises its own types for a cut file
             return (
                 "corrupt",
                 f"{table}: unreadable ({exc.__class__.__name__}: {' '.join(str(exc).split())[:150]})",
-                None,
+                None, {},
             )
-    inconsistent = _tables_differ(run_dir, summary, tables)
+    inconsistent = _tables_differ(summary, tables, cfg)
     if inconsistent:
-        return "corrupt", inconsistent, None
-    return "complete", "", summary
+        return "corrupt", inconsistent, None, {}
+    return "complete", "", summary, tables
 
 
-def _tables_differ(run_dir: Path, summary: dict[str, Any], tables: dict[str, pd.DataFrame]) -> str | None:
+def _tables_differ(summary: dict[str, Any], tables: dict[str, pd.DataFrame], cfg: dict | None) -> str | None:
     """The first way the tables contradict the summary, in words, or None: the history's last row holds the
     run's evaluations (``n_evals``); a run of the app (its config digest and ``.hydra/config.yaml``) has one
     final individual per ``pop_size`` and one history row per generation up to ``n_gen``. A table cut, or one of
@@ -378,7 +404,7 @@ def _tables_differ(run_dir: Path, summary: dict[str, Any], tables: dict[str, pd.
         last = int(history.sort_values("generation")["n_evals"].iloc[-1])
         if last != int(summary["n_evals"]):
             return f"{SUMMARY} says n_evals={summary['n_evals']!r}, the history's last row {last}"
-    if "config_digest" not in summary or read_run_config(run_dir) is None:
+    if "config_digest" not in summary or cfg is None:
         return None   # not a run of the app (a recorded optimiser outside the suite, a test's synthetic run)
     pop, n_gen = summary.get("pop_size"), summary.get("n_gen")
     if isinstance(pop, int) and len(tables[schema.POPULATION]) != pop:
@@ -396,11 +422,11 @@ _LABELS = (("seed", ("seed",)), ("pop_size", ("pop_size",)), ("n_gen", ("n_gen",
 # class may name itself other than its entry point, conf/backend/<entry point>.yaml)
 
 
-def _labels_differ(run_dir: Path, summary: dict[str, Any]) -> str | None:
+def _labels_differ(summary: dict[str, Any], cfg: dict | None) -> str | None:
     """The first label of the summary (seed, operators, ...) that its run's .hydra/config.yaml contradicts, in
     words; None if they agree or the run has no such config (a recorded run of an optimiser outside the suite).
-    The labels group runs in the listings and the report: an edited one would relabel a run."""
-    cfg = read_run_config(run_dir)
+    The labels group runs in the listings and the report: an edited one would relabel a run. ``cfg``: the
+    run's config (:func:`read_run_config`)."""
     if cfg is None:
         return None
     for label, path in _LABELS:
@@ -466,7 +492,7 @@ def read_run_config(run_dir: Path) -> dict | None:
     the key settings of a run that wrote no summary (failed, killed)."""
     try:
         with open(Path(run_dir) / ".hydra" / "config.yaml") as fh:
-            cfg = yaml.safe_load(fh)
+            cfg = yaml.load(fh, Loader=YAML_LOADER)
     except (OSError, yaml.YAMLError):
         return None
     return cfg if isinstance(cfg, dict) else None

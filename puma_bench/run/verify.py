@@ -4,7 +4,8 @@ A run is re-run from the config Hydra saved in its folder (``.hydra/config.yaml`
 scratch folder, and its tables are compared with the recorded ones value for value (``==`` on every
 cell, no tolerance), timings aside (history's ``wall_time`` and ``eval_time``), and the summary's results
 (``n_evals``, ``final_hv``, ``final_archive_hv``, ``archive_size``, ``best_compromise``). The recorded files are
-only read, each against its checksum first (:func:`puma_bench.run.results.run_status`).
+only read, each against its checksum first (:func:`puma_bench.run.results.run_status`). The K runs are re-run
+together in lockstep (:mod:`puma_bench.run.lockstep`), whose results are those of each run alone.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from puma_bench.core import schema
+from puma_bench.core.cores import in_threads
 from puma_bench.core.threads import available_cores
 
 from . import results
@@ -52,35 +54,50 @@ def compare_runs(recorded: Path, rerun: Path, n_joints: int) -> list[str]:
     return out
 
 
-def rerun(run_dir: Path, scratch: Path) -> tuple[str, list[str]]:
-    """Re-run ``run_dir`` into ``scratch``: (``identical`` | ``differs`` | ``skipped``, what differs or why)."""
+def rerun(run_dirs: Sequence[Path], scratch: Path) -> list[tuple[str, list[str]]]:
+    """Re-run each of ``run_dirs`` into ``scratch / <its index>``, all in lockstep (runs of one problem
+    simulated together, :mod:`puma_bench.run.lockstep`: the same bits as one by one, on every core): for each,
+    (``identical`` | ``differs`` | ``skipped``, what differs or why). The first error a re-run raised is raised."""
+    from .lockstep import Member, problem_key, run_batch, shared_evaluate
     from .run import execute  # pandas, numba, pymoo: only when a run is re-run
 
-    status, why = results.run_status(run_dir)
-    if status != "complete":
-        return "skipped", [f"{status}: {why}"]
-    cfg = results.read_run_config(run_dir)
-    if cfg is None:
-        return "skipped", ["no .hydra/config.yaml (a run recorded outside the app) to re-run"]
-    cfg["num_threads"] = available_cores()   # the kernel's results do not depend on the thread count
-    execute(cfg, scratch, trackers=[], say=None)
-    diffs = compare_runs(run_dir, scratch, int((results.read_summary(run_dir) or {})["n_obj"]))
-    return ("differs" if diffs else "identical"), diffs
+    out: list = [None] * len(run_dirs)
+    members, first = [], {}
+    for n, run_dir in enumerate(run_dirs):
+        status, why = results.run_status(run_dir)
+        if status != "complete":
+            out[n] = ("skipped", [f"{status}: {why}"])
+            continue
+        cfg = results.read_run_config(run_dir)
+        if cfg is None:
+            out[n] = ("skipped", ["no .hydra/config.yaml (a run recorded outside the app) to re-run"])
+            continue
+        cfg["num_threads"] = available_cores()   # the kernel's results do not depend on the thread count
+        key = problem_key(cfg)
+        first.setdefault(key, cfg)
+        members.append((n, Member(key, lambda evaluate, cfg=cfg, n=n: execute(
+            cfg, scratch / str(n), trackers=[], say=None, evaluate=evaluate))))
+    run_batch([m for _, m in members], lambda key: shared_evaluate(first[key]))
+    for n, m in members:
+        if m.error is not None:
+            raise m.error
+        diffs = compare_runs(run_dirs[n], scratch / str(n), int((results.read_summary(run_dirs[n]) or {})["n_obj"]))
+        out[n] = ("differs" if diffs else "identical", diffs)
+    return out
 
 
 def verify(folder: Path, k: int, *, seed: int = 0, say: Callable[[str], None] = print,
            runs: Sequence[Path] | None = None) -> tuple[int, int]:
     """Re-run ``k`` complete runs of ``folder`` drawn at random (``seed``) and say how each compares;
     returns (bit-identical, re-run)."""
-    found = [p for p in (results.find_runs([folder]) if runs is None else runs)
-             if results.run_status(p)[0] == "complete"]
+    listed = results.find_runs([folder]) if runs is None else list(runs)
+    found = [p for p, (status, _) in zip(listed, in_threads(results.run_status, listed)) if status == "complete"]
     if not found:
         raise ValueError(f"--verify: no complete run in {folder}")
     pick = sorted(np.random.default_rng(seed).choice(len(found), size=min(k, len(found)), replace=False))
     same = done = 0
     with tempfile.TemporaryDirectory(prefix="puma_bench_verify_") as tmp:
-        for n, i in enumerate(pick):
-            verdict, notes = rerun(found[i], Path(tmp) / str(n))
+        for i, (verdict, notes) in zip(pick, rerun([found[i] for i in pick], Path(tmp))):
             done += verdict != "skipped"
             same += verdict == "identical"
             say(f"{verdict:<9} {found[i]}" + (f": {'; '.join(notes[:3])}" if notes else ""))

@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from puma_bench.indicators import dominance
 from puma_bench.indicators.dominance import first_dominators, weakly_dominated
 from puma_bench.indicators.hypervolume import HVEngine, hypervolume
 from puma_bench.indicators.metrics import Archive, best_compromise
@@ -37,6 +38,24 @@ def test_compiled_weak_dominance_equals_the_definition(A, B):
     np.testing.assert_array_equal(weakly_dominated(A, B), expected)
     np.testing.assert_array_equal(weakly_dominated(A, B, parallel=True), expected)
     np.testing.assert_array_equal(first_dominators(A, B) >= 0, expected)
+
+
+@pytest.mark.parametrize("block", [dominance._BLOCK, 37])
+def test_bitset_weak_dominance_equals_the_definition(monkeypatch, block):
+    """The parallel test's bitsets, on sets larger than the rows it first tries one by one (several 64-row
+    words, a partial last word, A cut into blocks of 37 rows): integer grids (ties, duplicates) and fronts of
+    continuous points, as the report's samples meet them, against the definition."""
+    monkeypatch.setattr(dominance, "_BLOCK", block)
+    rng = np.random.default_rng(5)
+    for n, k in [(dominance._SCAN + 1, 2), (64, 6), (65, 6), (300, 6), (1000, 4)]:
+        grid = rng.integers(1, 6, (n, k)).astype(float), rng.integers(0, 7, (4000, k)).astype(float)
+        X = rng.random((n, k))
+        front = X / X.sum(1, keepdims=True), rng.uniform(0, 1.1, (4000, k)) ** 3
+        for A, B in (grid, front):
+            expected = (A[None, :, :] <= B[:, None, :]).all(2).any(1)
+            assert 0 < expected.mean() < 1
+            np.testing.assert_array_equal(weakly_dominated(A, B, parallel=True), expected)
+            np.testing.assert_array_equal(weakly_dominated(A, B), expected)
 
 
 def test_monte_carlo_value_of_a_set_is_its_curve_at_the_end():
