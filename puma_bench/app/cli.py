@@ -38,7 +38,7 @@ from puma_bench.tracking.rerun_tracker import RerunTracker, disable_analytics, i
 
 from . import completion, gathering
 from .callbacks import missing_outputs, print_pending_table, resume_finished
-from .config import ConfigError, check_memory, memory_free, validate
+from .config import ConfigError, check_memory, job_config, memory_free, validate
 from .console import job_say, shown, slow_step
 from .hydra_keys import (  # noqa: F401 (UsageError, _interrupted re-exported)
     UsageError,
@@ -209,12 +209,11 @@ def check_overrides(overrides: list[str]) -> bool:
     for cfg in _configs_to_check(overrides):
         if "hydra" in cfg:
             check_hydra_additions(overrides, cfg.hydra)
-        plain = OmegaConf.to_container(cfg, resolve=False)
-        hydra_cfg = plain.pop("hydra", None)
-        if hydra_cfg is not None:
-            sweeps_itself = bool((hydra_cfg.get("sweeper") or {}).get("params"))
-            arms = (hydra_cfg.get("sweeper") or {}).get("arms") or {}
-        job = to_plain(OmegaConf.create(plain))
+        if "hydra" in cfg:
+            sweeper = OmegaConf.to_container(cfg.hydra, resolve=False).get("sweeper") or {}
+            sweeps_itself = bool(sweeper.get("params"))
+            arms = sweeper.get("arms") or {}
+        job = job_config(cfg)
         validate(job)
         check_memory(job, free)
     if arms:   # the study sweeper (puma_bench.app.study): every arm's configs too
@@ -222,9 +221,7 @@ def check_overrides(overrides: list[str]) -> bool:
 
         for arm in (a for a in arms.values() if a):
             for cfg in _configs_to_check(arm_overrides(arm, overrides)):
-                plain = OmegaConf.to_container(cfg, resolve=False)
-                plain.pop("hydra", None)
-                validate(to_plain(OmegaConf.create(plain)))
+                validate(job_config(cfg))
     return sweeps_itself
 
 

@@ -14,8 +14,9 @@ from collections.abc import Mapping
 from typing import Any
 
 import yaml
+from omegaconf import OmegaConf
 
-from puma_bench.core.paths import conf_dir
+from puma_bench.core.paths import conf_dir, to_plain
 from puma_bench.core.robot_schema import check_robot
 from puma_bench.core.settings import (  # noqa: F401 (re-exported)
     RUN,
@@ -35,6 +36,15 @@ from puma_bench.tracking.rerun_tracker import check_settings
 
 
 @functools.cache
+
+def job_config(cfg) -> dict:
+    """A composed config's job config: without its ``hydra`` node, as plain containers (interpolations
+    resolved, :func:`puma_bench.core.paths.to_plain`): what a job validates and its digest is taken of."""
+    plain = OmegaConf.to_container(cfg, resolve=False)
+    plain.pop("hydra", None)
+    return to_plain(OmegaConf.create(plain))
+
+
 def known_keys() -> frozenset[str]:
     """Top-level keys a run config may hold: conf/config.yaml's, its groups', the experiments'."""
     root = conf_dir()

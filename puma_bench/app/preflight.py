@@ -16,13 +16,13 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import ChoiceSweep, RangeSweep
 from omegaconf import OmegaConf
 
-from puma_bench.core.paths import conf_dir, load_group, to_plain
+from puma_bench.core.paths import conf_dir, load_group
 from puma_bench.report.manifest import check as check_output
 from puma_bench.run import results
 from puma_bench.run.results import remove_stale_tmp
 
 from .callbacks import conf_digest, config_dirs_digest, report_question
-from .config import ConfigError
+from .config import ConfigError, job_config
 from .folders import CALL, FolderError, FolderLock, check_target, create_unique
 
 
@@ -169,9 +169,7 @@ def check_run_config(folder: Path, cfg, key: str) -> None:
 
 def _digest(cfg) -> str:
     """The config digest (:func:`puma_bench.run.results.config_digest`) of a composed call's job config."""
-    plain = OmegaConf.to_container(cfg, resolve=False)
-    plain.pop("hydra", None)
-    return results.config_digest(to_plain(OmegaConf.create(plain)))
+    return results.config_digest(job_config(cfg))
 
 
 def _call_of(overrides: list[str]) -> list[str]:

@@ -39,7 +39,7 @@ from typing import Any
 import pandas as pd  # results imports it anyway (the runs' tables)
 import yaml
 
-from puma_bench.core import flat
+from puma_bench.core import flat, schema
 from puma_bench.core.cores import in_threads
 from puma_bench.core.provenance import git_commit
 from puma_bench.run import results
@@ -346,11 +346,11 @@ def check_export(path: str, flag: str) -> None:
     if p.name in {results.SUMMARY, results.ERROR, "multirun.yaml", *results.TABLES} or p.suffix in (".rrd",
                                                                                                    ".parquet"):
         raise ValueError(f"--{flag} {path}: {p.name} is the name of a run's results file; give another file name")
-    parent = p.parent
-    for folder in (parent, *parent.parents):   # any level: a run's .hydra/, a sweep's own files
-        if (folder / ".hydra").is_dir() or (folder / results.SUMMARY).is_file():
+    for folder in (p.parent, *p.parent.parents):   # any level: a run's .hydra/, a sweep's own files
+        kind = schema.folder_kind(folder)
+        if kind == "run":
             raise ValueError(f"--{flag} {path} is inside the run folder {folder}; write the export elsewhere")
-        if (folder / "multirun.yaml").is_file():
+        if kind == "sweep":
             raise ValueError(f"--{flag} {path} is inside the sweep folder {folder}, whose files are the suite's; "
                              "write the export elsewhere")
 

@@ -8,12 +8,25 @@ report, the trackers, the synthetic runs of the tests).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 HISTORY = "history.parquet"
 POPULATION = "population.parquet"
 ARCHIVE = "archive.parquet"
 SUMMARY = "summary.json"
 ERROR = "error.json"
 TABLES = (HISTORY, POPULATION, ARCHIVE)
+SWEEP = "multirun.yaml"   # a sweep folder's own record (Hydra's)
+
+
+def folder_kind(folder) -> str | None:
+    """``"run"`` for a run folder (its ``.hydra/`` or summary.json), ``"sweep"`` for a sweep folder (its
+    multirun.yaml), else None: the folders whose files are another writer's, which a file the suite writes
+    (an export, a report) must not be put inside at any depth."""
+    folder = Path(folder)
+    if (folder / ".hydra").is_dir() or (folder / SUMMARY).is_file():
+        return "run"
+    return "sweep" if (folder / SWEEP).is_file() else None
 
 
 def variable_names(n_joints: int) -> list[str]:

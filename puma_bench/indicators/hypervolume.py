@@ -105,24 +105,27 @@ class MonteCarloHV:
     the dominated fraction, ``hv_se`` its binomial standard error."""
 
     def __init__(self, n_obj: int, rng: np.random.Generator, n_samples: int):
-        self._samples = rng.random((int(n_samples), n_obj))
-        self._open = np.ones(len(self._samples), dtype=bool)   # not yet dominated
+        self._n = int(n_samples)
+        # the samples not yet dominated, in draw order, kept as one array: each generation tests them as they
+        # are and rebuilds the array only when some are dominated (an index of the open ones, gathered every
+        # generation, was a third of the update)
+        self._open = rng.random((self._n, n_obj))
 
     @property
     def hv(self) -> float:
-        return float(1.0 - self._open.mean())
+        return float(1.0 - len(self._open) / self._n)
 
     @property
     def hv_se(self) -> float:
-        return float(standard_error(self.hv, len(self._samples)))
+        return float(standard_error(self.hv, self._n))
 
     def add(self, Z: np.ndarray) -> None:
         """Mark the points that rows of ``Z`` (normalised; rows not inside [0, 1) add nothing) dominate."""
         from .dominance import weakly_dominated
 
-        open_idx = np.flatnonzero(self._open)
-        hit = weakly_dominated(Z[(Z < 1).all(1)], self._samples[open_idx])
-        self._open[open_idx[hit]] = False
+        hit = weakly_dominated(Z[(Z < 1).all(1)], self._open)
+        if hit.any():
+            self._open = self._open[~hit]
 
 
 @dataclass

@@ -26,6 +26,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from puma_bench.core.schema import folder_kind
 from puma_bench.core.settings import ConfigError
 from puma_bench.run.results import TMP_SUFFIX, remove_stale_tmp, write_json
 
@@ -136,12 +137,13 @@ def check_place(out: Path, sources=None) -> None:
     parent = Path(out).absolute().parent
     own = {Path(p).resolve() for p in sources} if sources is not None else None
     for folder in (parent, *parent.parents):
-        if (folder / ".hydra").is_dir() or (folder / "summary.json").is_file():
+        kind = folder_kind(folder)
+        if kind == "run":
             raise ReportOutputError(f"--out {out} is inside the run folder {folder}; write the report elsewhere")
         if (folder / MANIFEST).is_file():
             raise ReportOutputError(f"--out {out} is inside the figure folder of a report ({folder}); write the "
                                     "report elsewhere")
-        if (folder / "multirun.yaml").is_file() and folder != parent:
+        if kind == "sweep" and folder != parent:
             raise ReportOutputError(f"--out {out} is inside the sweep folder {folder}; write the report elsewhere")
     if own is not None and (parent / "multirun.yaml").is_file() and parent.resolve() not in own:
         raise ReportOutputError(f"--out {out} is in the sweep folder {parent}, which this report does not read: its "

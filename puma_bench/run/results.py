@@ -29,9 +29,8 @@ __all__ = ["ERROR", "SUMMARY", "TABLES", "write_table", "write_run", "write_json
            "read_json", "write_bytes", "config_digest", "clear_partial", "tmp_path", "file_record", "run_status",
            "verify_files", "remove_stale_tmp", "TMP_SUFFIX", "find_runs", "read_run_config", "read_verified"]
 
-#: PyYAML's libyaml parser where the wheel has it: a run's .hydra/config.yaml parsed in pure Python took 49 ms,
-#: the largest part of verifying a run (measured on the study's runs); both parsers read the same documents
-#: from the plain YAML Hydra writes
+#: PyYAML's libyaml parser where the wheel has it (the same documents from the plain YAML Hydra writes): a run's
+#: .hydra/config.yaml in pure Python took 49 ms, the most of verifying a run (measured on the study's runs)
 YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 #: every temporary file the suite writes ends so; nothing a user keeps is named like this
@@ -115,7 +114,10 @@ def _conform(df: pd.DataFrame, table: str, n_joints: int) -> pd.DataFrame:
     extra = [c for c in df.columns if c not in want]
     if missing or extra:
         raise ValueError(f"{table}: columns differ from the schema (missing {missing}, unexpected {extra})")
-    return df[list(want)].astype(want)
+    out = df[list(want)]
+    dtypes = out.dtypes
+    cast = {c: d for c, d in want.items() if str(dtypes[c]) != d}   # a cast of every column was 9 ms a table
+    return out.astype(cast) if cast else out.copy()
 
 
 def write_table(df: pd.DataFrame, run_dir: Path, table: str, n_joints: int) -> Path:

@@ -21,6 +21,7 @@ from puma_bench.core.cores import in_threads
 from puma_bench.core.threads import available_cores
 
 from . import results
+from .lockstep import Member, problem_key, run_batch, shared_evaluate
 
 TIMINGS = ("wall_time", "eval_time")   # history's columns that measure the machine, not the run
 SUMMARY_RESULTS = ("n_evals", "final_hv", "final_archive_hv", "archive_size", "best_compromise")
@@ -58,7 +59,6 @@ def rerun(run_dirs: Sequence[Path], scratch: Path) -> list[tuple[str, list[str]]
     """Re-run each of ``run_dirs`` into ``scratch / <its index>``, all in lockstep (runs of one problem
     simulated together, :mod:`puma_bench.run.lockstep`: the same bits as one by one, on every core): for each,
     (``identical`` | ``differs`` | ``skipped``, what differs or why). The first error a re-run raised is raised."""
-    from .lockstep import Member, problem_key, run_batch, shared_evaluate
     from .run import execute  # pandas, numba, pymoo: only when a run is re-run
 
     out: list = [None] * len(run_dirs)
