@@ -298,7 +298,9 @@ def test_auto_reference_point_follows_every_setting_of_a_sweep(tmp_path):
 
 
 def test_killed_sweep_resumes_to_the_same_results(tmp_path):
-    args = [*SMOKE, "seed=0..3", "n_gen=12", "pop_size=16"]
+    # runs of two lengths: runs of one length in a lockstep group end together (and the two groups at about
+    # the same time), so with one length the kill after the first summary could find all four written
+    args = [*SMOKE, "seed=0..1", "n_gen=4,40", "pop_size=16"]
     reference = tmp_path / "reference"
     run_app([*args, f"hydra.sweep.dir={reference}"], tmp_path)
     sweep = tmp_path / "killed"
