@@ -209,7 +209,6 @@ def check_overrides(overrides: list[str]) -> bool:
     for cfg in _configs_to_check(overrides):
         if "hydra" in cfg:
             check_hydra_additions(overrides, cfg.hydra)
-        if "hydra" in cfg:
             sweeper = OmegaConf.to_container(cfg.hydra, resolve=False).get("sweeper") or {}
             sweeps_itself = bool(sweeper.get("params"))
             arms = sweeper.get("arms") or {}

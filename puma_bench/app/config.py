@@ -35,8 +35,6 @@ from puma_bench.tracking import mlflow_tracker
 from puma_bench.tracking.rerun_tracker import check_settings
 
 
-@functools.cache
-
 def job_config(cfg) -> dict:
     """A composed config's job config: without its ``hydra`` node, as plain containers (interpolations
     resolved, :func:`puma_bench.core.paths.to_plain`): what a job validates and its digest is taken of."""
@@ -45,6 +43,7 @@ def job_config(cfg) -> dict:
     return to_plain(OmegaConf.create(plain))
 
 
+@functools.cache
 def known_keys() -> frozenset[str]:
     """Top-level keys a run config may hold: conf/config.yaml's, its groups', the experiments'."""
     root = conf_dir()
