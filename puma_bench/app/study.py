@@ -156,14 +156,14 @@ def write_study_report(paths, out, cfg: Mapping[str, Any], question: Mapping[str
     power = {"a12": cfg["a12"], "power": cfg["power"], "alpha": cfg["alpha"]}
     notes, summary = {}, []
     if validity:
-        from puma_bench.checks.validity import check_validity, validity_section
+        from puma_bench.checks.validity import cached_section
 
         for robot, scenario in problems:   # every problem of the report, so that none is read unchecked
-            result = check_validity(robot, scenario)
-            pre.append(validity_section(result, level=2))
-            summary.append(f"- {robot} × {scenario}: {'passes' if result.passed else '**fails**'} the validity "
+            section, passed = cached_section(robot, scenario, level=2)
+            pre.append(section)
+            summary.append(f"- {robot} × {scenario}: {'passes' if passed else '**fails**'} the validity "
                            "check.")
-            if not result.passed:
+            if not passed:
                 notes[f"{scenario} / {robot}"] = (
                     f"this problem **fails the validity check** (section *Validity of the "
                     f"problem: {robot} x {scenario}*): its results are not evidence"

@@ -10,6 +10,7 @@ overhead, by appending a function that takes the parsed args and prints its tabl
 * ``compile``: cold compile (fresh NUMBA_CACHE_DIR) and cached start of the kernel, in subprocesses.
 * ``optimizer``, ``tracking``: optimiser overhead per generation; a default run with tracking on / off.
 * ``api``: ``evaluate(X, "realistic")`` by name against a loaded Scenario at N = 200.
+* ``load``: a report's loading of a sweep, every run from its folder against the sweep's table.
 * ``hv``: the Monte Carlo HV of one set (report, run archive): sorted-prefix dominance against the in-order scan.
 * ``e2e``: ``python -m puma_bench experiment=realvalued seed=0..9`` as typed (the app's launcher, its jobs in
   lockstep groups), then one job after another (``hydra.launcher.lockstep=1``: the launcher before lockstep),
@@ -304,8 +305,44 @@ def section_hv(args) -> None:
               f"{old / new:.1f}x the in-order scan (best of {args.repeats}, load average {os.getloadavg()[0]:.1f})")
 
 
+def section_load(args) -> None:
+    """A report's loading of a sweep (``load_runs``): every run from its folder (its tables hashed against
+    summary.json, parsed and checked) against the sweep's table (:mod:`puma_bench.report.runs_table`, in a
+    temporary cache folder), on ``--load-runs`` synthetic runs with archives of a study run's size (about 1,000
+    points); the loaded runs are checked equal."""
+    from puma_bench.report.loading import load_runs
+    from puma_bench.report.synthetic import write_sweep
+
+    with tempfile.TemporaryDirectory() as tmp:
+        root = write_sweep(Path(tmp) / "sweep", n_runs=args.load_runs, archive=1000, pop_size=16, n_gen=32)
+        old = time.time() - 60   # settled runs only are kept in a table (a sweep's runs, once it ran)
+        for p in root.rglob("*"):
+            os.utime(p, (old, old))
+        before, os.environ["PUMA_BENCH_CACHE_DIR"] = os.environ.get("PUMA_BENCH_CACHE_DIR"), str(Path(tmp) / "cache")
+        try:
+            folders = _best_time(lambda: load_runs([root], table_min_runs=args.load_runs + 1), args.repeats)
+            t0 = time.perf_counter()
+            built = load_runs([root], table_min_runs=1)
+            build = time.perf_counter() - t0
+            table = _best_time(lambda: load_runs([root], table_min_runs=1), args.repeats)
+            fresh = load_runs([root], table_min_runs=args.load_runs + 1)[0]
+            again = load_runs([root], table_min_runs=1)[0]
+        finally:
+            if before is None:
+                del os.environ["PUMA_BENCH_CACHE_DIR"]
+            else:
+                os.environ["PUMA_BENCH_CACHE_DIR"] = before
+        assert len(fresh) == len(again) == len(built[0]) == args.load_runs
+        assert all(a.archive_F.tobytes() == b.archive_F.tobytes() and a.summary == b.summary and a.config == b.config
+                   and a.history.equals(b.history) for a, b in zip(fresh, again))
+    print(f"== loading {args.load_runs} runs: from their folders {folders:.2f} s, from the sweep's table "
+          f"{table:.2f} s: {folders / table:.1f}x (the first load, which writes the table, {build:.2f} s; best of "
+          f"{args.repeats}, load average {os.getloadavg()[0]:.1f})")
+
+
 SECTIONS = {"kernel": section_kernel, "compile": section_compile, "optimizer": section_optimizer,
-            "tracking": section_tracking, "api": section_api, "e2e": section_e2e, "hv": section_hv}
+            "tracking": section_tracking, "api": section_api, "e2e": section_e2e, "hv": section_hv,
+            "load": section_load}
 
 
 def main(argv=None) -> None:
@@ -316,6 +353,7 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=5, help="best-of-k repeats")
     ap.add_argument("--loop-subset", type=int, default=50, help="individuals timed for the per-individual loop")
     ap.add_argument("--generations", type=int, default=100, help="generations for the optimizer/tracking sections")
+    ap.add_argument("--load-runs", type=int, default=300, help="synthetic runs of the load section")
     ap.add_argument("--e2e-runs", type=int, default=10, help="seeds of the end-to-end sweep (seed=0..n-1)")
     ap.add_argument(
         "--e2e-repeats",

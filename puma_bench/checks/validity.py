@@ -37,11 +37,15 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import yaml
 
+from puma_bench.core import cpu_target
+from puma_bench.core.disk_cache import cached_arrays
 from puma_bench.core.paths import conf_dir, group_options
+from puma_bench.core.provenance import package_versions
 from puma_bench.core.schema import variable_names
 from puma_bench.core.settings import VALIDITY, check, unknown_key_error
 from puma_bench.model.scenario import Scenario, load_scenario
@@ -192,6 +196,27 @@ def validity_section(result: ValidityResult | None = None, *, robot: str = "puma
     if result is None:
         result = check_validity(robot, scenario, seed, **budget)
     return markdown(result, level)
+
+
+def cached_section(robot: str, scenario: str, level: int = 2) -> tuple[str, bool]:
+    """(:func:`validity_section` of the default check of ``robot`` x ``scenario``, passed?), computed once per
+    machine and code: the study's report checks every problem it reads (about 13 s each), again at each report.
+
+    Kept by :func:`puma_bench.core.disk_cache.cached_arrays`, named by the SHA-256 of the arguments, the package
+    versions, the CPU target and the bytes of every source file of the package and of conf/: any change of the
+    code, a config or a dependency is another file, computed again. The check is the same bits for the same
+    arguments on the same target, so a kept section is the text the check would give."""
+    root = Path(__file__).resolve().parents[1]
+    sources = sorted([*root.rglob("*.py"), *conf_dir().rglob("*.yaml")])
+    key = {"robot": robot, "scenario": scenario, "level": level, "versions": package_versions(),
+           "cpu_target": cpu_target.describe()}
+
+    def compute():
+        result = check_validity(robot, scenario)
+        return {"markdown": np.array(validity_section(result, level=level)), "passed": np.array(result.passed)}
+
+    out = cached_arrays("validity", key, sources, compute)
+    return str(out["markdown"]), bool(out["passed"])
 
 
 # ----------------------------------------------------------------------------------------------

@@ -20,7 +20,6 @@ import yaml
 from omegaconf import OmegaConf
 
 from puma_bench.core import schema
-from puma_bench.core.cores import in_threads
 from puma_bench.core.paths import conf_dir
 from puma_bench.core.settings import (
     GROUP_FACTORS,  # noqa: F401  (summary.json fields that make a group of runs)
@@ -30,6 +29,7 @@ from puma_bench.core.settings import (
 )
 from puma_bench.run import results
 
+from . import runs_table
 from .pooling import run_values
 
 
@@ -234,10 +234,11 @@ def load_run(d: Path) -> Run | Skipped:
     return Run(d, summary, [str(x) for x in names], AF, AX, fa, PF, history, n_evals, counts, run_values(d))
 
 
-def load_runs(paths) -> tuple[list[Run], list[Skipped]]:
-    """All runs below ``paths``: (complete runs, skipped run folders)."""
+def load_runs(paths, table_min_runs: int = runs_table.MIN_RUNS) -> tuple[list[Run], list[Skipped]]:
+    """All runs below ``paths``: (complete runs, skipped run folders). The unchanged runs of a sweep of at
+    least ``table_min_runs`` runs come from its table (:mod:`.runs_table`), the others from their folders."""
     runs, skipped, first = [], [], {}
-    for d, r in zip(dirs := find_run_dirs(paths), in_threads(load_run, dirs)):
+    for d, r in zip(dirs := find_run_dirs(paths), runs_table.load(dirs, load_run, Run, table_min_runs)):
         if not isinstance(r, Run):
             skipped.append(r)
             continue

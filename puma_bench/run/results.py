@@ -293,7 +293,7 @@ _VERIFIED_MAX = 100_000
 _SETTLED_NS = 2_000_000_000   # 2 s
 
 
-def _identity(run_dir: Path) -> tuple | None:
+def identity(run_dir: Path) -> tuple | None:
     """(folder, (name, inode, size, mtime) of every file in it), or None if it cannot be listed."""
     try:
         with os.scandir(run_dir) as it:
@@ -332,13 +332,13 @@ def _status_tables(run_dir: Path) -> tuple[str, str, dict | None, dict[str, pd.D
     write could keep its time; one after the settling time cannot. (A file changed in place and then
     given back its old time on purpose, ``os.utime``, is not seen within the process that verified it.)"""
     t0 = time.time_ns()
-    key = _identity(run_dir)
+    key = identity(run_dir)
     hit = _VERIFIED.get(key) if key is not None else None
     if hit is not None:
         return "complete", "", json.loads(json.dumps(hit)), {}   # a copy: the caller may change it
     status, reason, summary, tables = _verify(run_dir)
     settled = key is not None and all(f[3] < t0 - _SETTLED_NS for f in key[1])
-    if status == "complete" and settled and key == _identity(run_dir):   # unchanged while read
+    if status == "complete" and settled and key == identity(run_dir):   # unchanged while read
         if len(_VERIFIED) >= _VERIFIED_MAX:
             _VERIFIED.clear()
         _VERIFIED[key] = json.loads(json.dumps(summary))

@@ -43,8 +43,9 @@ class RunObserver:
         self.tracking_time = 0.0
 
     def on_generation(self, gen: Generation) -> None:
-        if self.decode is not None:
-            gen = dataclasses.replace(gen, X=self.decode(gen.X), new_X=self.decode(gen.new_X))
+        if self.decode is not None:   # the population's gains only for the trackers: nothing else here reads them
+            X = self.decode(gen.X) if self.trackers else gen.X
+            gen = dataclasses.replace(gen, X=X, new_X=self.decode(gen.new_X))
         self.archive.add(gen.new_X, gen.new_F, gen.new_diverged, gen.n_evals - len(gen.new_X))
         ok = ~gen.diverged
         live = gen.F[ok] if ok.any() else gen.F   # all diverged: the (finite) penalties are all there is

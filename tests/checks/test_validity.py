@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -180,9 +181,15 @@ def test_baselines_are_on_the_hv_normalisation(paper):
     assert ((b["hv"] >= 0) & (b["hv"] <= 1)).all()
 
 
+@functools.cache
+def _realistic(robot):
+    """The default check of ``robot`` x realistic, once per test session (two tests read it)."""
+    return v.check_validity(robot, "realistic", seed=0)
+
+
 @pytest.mark.parametrize("robot", ["puma560", "ur5", "ur10", "panda", "z1"])
 def test_new_realistic_passes_for_every_robot(robot):
-    res = v.check_validity(robot, "realistic", seed=0)        # the default budget: the verdict is the product
+    res = _realistic(robot)        # the default budget: the verdict is the product
     assert res.passed, "\n".join(res.reasons)
     o = res.tables["objectives"]
     assert (o["span_random"] > 0.1).all() and "box_bound" not in o   # a stable space's faces are margins
@@ -194,6 +201,19 @@ def test_new_realistic_passes_for_every_robot(robot):
     assert len(feasible) >= 3 and feasible["ms_max"].is_monotonic_increasing
     iae = feasible[[f"IAE_{j + 1}" for j in range(len(o))]].astype(float).to_numpy()
     assert (np.diff(iae, axis=0) < 0).all()                           # the optimum moves with the margin
+
+
+def test_the_studys_kept_validity_section_is_the_checks_own(tmp_path, monkeypatch):
+    """The study report's section of a problem (:func:`cached_section`): computed once, then read back, and the
+    text the check itself renders."""
+    monkeypatch.setenv("PUMA_BENCH_CACHE_DIR", str(tmp_path))
+    md, passed = v.cached_section("ur5", "realistic")
+    kept = list((tmp_path / "validity").glob("*.npz"))
+    assert len(kept) == 1
+    assert v.cached_section("ur5", "realistic") == (md, passed)   # read back: the file is not rewritten
+    assert list((tmp_path / "validity").glob("*.npz")) == kept
+    res = _realistic("ur5")
+    assert (md, passed) == (v.validity_section(res, level=2), res.passed) and passed
 
 
 def test_the_panda_passes_from_random_starts_at_the_study_cell():

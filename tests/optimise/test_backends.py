@@ -13,7 +13,7 @@ from puma_bench.optimise.backends import get_backend
 from puma_bench.problem.interfaces import RunSpec
 from puma_bench.problem.problem import batch_problem, evaluate
 
-EVALUATOR = "pinocchio"
+EVALUATOR = "numba"   # the suite's evaluator (Pinocchio, the reference, is 10x slower: 89 s a test)
 PROBLEM = batch_problem("realistic", evaluator=EVALUATOR)
 
 
@@ -81,7 +81,7 @@ def test_nsga2_sbx_pm_beats_random_search_at_equal_evaluations(backend):
         hv_rs = hypervolume(Fr[nondominated_mask(Fr)], ref, ideal)
         wins.append(hv_ga > hv_rs)
         margins.append((seed, hv_ga, hv_rs))
-    # Measured on the valid realistic problem (delay, physics box) at this small budget (1,240
-    # evaluations): the margins are in the fourth digit and pymoo loses seed 4 (0.99666 vs 0.99670);
+    # Measured on the realistic problem at this small budget (1,240 evaluations, the numba kernel): the
+    # margins are in the third digit, pymoo wins every seed and DEAP loses seed 2 (0.99464 vs 0.99475);
     # the study measures this properly. What must hold here: NSGA-II wins in most seeds.
     assert sum(wins) >= 4, (backend, margins)

@@ -138,7 +138,9 @@ def test_sweep_rrd_opens_on_the_comparison_drawn_as_a_comparison(sweep, page, tm
     while time.monotonic() - t0 < WAIT:
         time.sleep(5)
         recording = read_store(driver, "recording", tmp_path / "active.rrd")
-        if recording is None:     # still loading (or on the welcome screen)
+        # still loading (or on the welcome screen): no store yet, or one whose store info has not arrived (the
+        # CI of 2026-12-22 read such an empty one at 17 s, with the series already on screen)
+        if recording is None or not recording.recordings():
             continue
         blueprint = read_store(driver, "blueprint", tmp_path / "blueprint.rrd")
         driver.save_screenshot(str(png))
@@ -148,7 +150,7 @@ def test_sweep_rrd_opens_on_the_comparison_drawn_as_a_comparison(sweep, page, tm
             break
     elapsed = time.monotonic() - t0
     print(f"\nthe viewer drew the comparison after {elapsed:.0f} s; group pixels {drawn}")
-    assert recording is not None, f"no active recording after {elapsed:.0f} s"
+    assert recording is not None and recording.recordings(), f"no active recording after {elapsed:.0f} s"
     # the recording that opens is the comparison (the last one merged), not a run
     (active,) = recording.recordings()
     assert (active.application_id, active.recording_id) == ("puma_bench_sweep", comparison_id)
