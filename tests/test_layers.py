@@ -61,7 +61,8 @@ DEFERRED = {
                               "and the callbacks stay light",
     "puma_bench.report": "pandas, scipy, matplotlib (about 3 s): imported at a sweep's end, by the app's "
                          "launcher in the background while the jobs run (SweepOutputs._start checks "
-                         "sys.modules for it)",
+                         "sys.modules for report.markdown); the package's own __getattr__ imports build_report "
+                         "on first use, so that report.manifest (the pre-flight) stays light",
     "puma_bench.app.runs": "imports results (pandas) at its top; the callbacks import it at a sweep's end",
     "puma_bench.app.folders": "imports results (pandas) at its top; the CLI imports it when a job starts",
     "puma_bench.app.preflight": "imports results (pandas) at its top; the CLI imports it once the call is valid",

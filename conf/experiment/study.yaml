@@ -22,7 +22,8 @@
 # Budget, measured on this 2-core machine (AMD EPYC, AVX2): `python -m puma_bench experiment=study` from an
 # empty folder ran the 5,986 runs and 5,732,544 evaluations below in 92 min 59 s wall on a quiet machine (runs
 # 75 min, validity of the 5 problems and the report 18 min, of it 480 s the report's statistics; after the
-# reading and the Monte Carlo HV were cut, `python -m puma_bench.study` on that folder takes 503 s); the kernel
+# reading and the Monte Carlo HV were cut, `python -m puma_bench.study` on that folder takes 503 s, and 258 s
+# again, from the sweep's table with the validity sections kept: docs/results.md); the kernel
 # alone beside it needs 42 min 28 s for them (its last line: 46 % of the wall; docs/speed.md). Evaluations per run:
 # pop_size x (n_gen + 1).
 #   grid     3 families x 73 seeds x sum(pop) x sum(n_gen + 1) = 219 x 120 x 124 = 3,258,720

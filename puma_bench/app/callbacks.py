@@ -68,7 +68,7 @@ class SweepOutputs(Callback):
         Only when the report is already imported (the app's launcher does that while the jobs run):
         otherwise its import (about 4 s) overlaps the merge instead, and the figures are drawn here.
         Returns the merge's future, or None."""
-        if report_now and "puma_bench.report" in sys.modules:
+        if report_now and "puma_bench.report.markdown" in sys.modules:
             from puma_bench.report import figures
 
             stack.enter_context(figures.drawing(figures.figure_workers()))

@@ -128,7 +128,7 @@ def _warm_up_sweep_end() -> None:
     """Import what the sweep's end needs in this process (the report: pandas, scipy, matplotlib; about 4 s),
     while the workers run the jobs, so that the report starts at once when they are done."""
     try:
-        importlib.import_module("puma_bench.report")
+        importlib.import_module("puma_bench.report.markdown")
     except Exception:  # noqa: BLE001 - only a head start: the callback imports it again and reports the error
         pass
 

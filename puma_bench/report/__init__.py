@@ -11,6 +11,15 @@ average ranks, signed-rank / Friedman tests, aggregated ECDF), :mod:`.figures`, 
 :mod:`.synthetic` (synthetic runs in the experiments/README.md format, for tests and timing).
 """
 
-from .markdown import build_report
-
 __all__ = ["build_report"]
+
+
+def __getattr__(name: str):
+    """``build_report``, imported on first use: the package's submodules that the app needs before any report
+    (:mod:`.manifest`, checked when a sweep starts) import without pandas, scipy and matplotlib, so that a single
+    run does not pay their import (about 1 s)."""
+    if name == "build_report":
+        from .markdown import build_report
+
+        return build_report
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
