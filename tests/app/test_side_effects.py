@@ -44,6 +44,16 @@ def test_loading_a_scenario_imports_neither_numba_nor_the_kernel(tmp_path, scena
     assert proc.stdout.strip() == "[]"
 
 
+def test_the_pre_flight_imports_no_report_stack(tmp_path):
+    """A single run's pre-flight checks a report path with report.manifest: that must not import the report's
+    pandas-scipy-matplotlib stack (about 1 s of every call); ``build_report`` still imports on first use."""
+    proc = fresh("import sys; import puma_bench.app.preflight; heavy = ('matplotlib', 'scipy.stats', "
+                 "'puma_bench.report.markdown'); print(sorted(m for m in heavy if m in sys.modules)); "
+                 "from puma_bench.report import build_report; print(build_report.__module__)", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split("\n")[:2] == ["[]", "puma_bench.report.markdown"]
+
+
 def app(tmp_path, *args) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "puma_bench", f"output_root={tmp_path / 'out'}", *args], capture_output=True,
