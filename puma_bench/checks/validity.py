@@ -203,11 +203,13 @@ def cached_section(robot: str, scenario: str, level: int = 2) -> tuple[str, bool
     machine and code: the study's report checks every problem it reads (about 13 s each), again at each report.
 
     Kept by :func:`puma_bench.core.disk_cache.cached_arrays`, named by the SHA-256 of the arguments, the package
-    versions, the CPU target and the bytes of every source file of the package and of conf/: any change of the
-    code, a config or a dependency is another file, computed again. The check is the same bits for the same
-    arguments on the same target, so a kept section is the text the check would give."""
+    versions, the CPU target and the bytes of every source file of the layers the check may reach and of conf/:
+    any change of that code, a config or a dependency is another file, computed again. The check is the same
+    bits for the same arguments on the same target, so a kept section is the text the check would give."""
     root = Path(__file__).resolve().parents[1]
-    sources = sorted([*root.rglob("*.py"), *conf_dir().rglob("*.yaml")])
+    # every layer the check may import (tests/test_layers.py: none above checks but app and testing)
+    sources = sorted([*(p for p in root.rglob("*.py") if p.relative_to(root).parts[0] not in ("app", "testing")),
+                      *conf_dir().rglob("*.yaml")])
     key = {"robot": robot, "scenario": scenario, "level": level, "versions": package_versions(),
            "cpu_target": cpu_target.describe()}
 

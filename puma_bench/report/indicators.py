@@ -33,12 +33,18 @@ from puma_bench.indicators.pareto import nondominated_mask
 
 
 def nondominated_unique(F: np.ndarray) -> np.ndarray:
-    """The non-dominated rows of ``F`` with exact duplicates removed (first occurrence order not kept)."""
+    """The non-dominated rows of ``F`` with exact duplicates removed, in ascending lexicographic order (as
+    ``np.unique(F, axis=0)`` orders them: the report's sums over a front then run in that order)."""
     F = np.asarray(F, dtype=float)
     if len(F) == 0:
         return F.reshape(0, F.shape[1] if F.ndim == 2 else 0)
-    U = np.unique(F, axis=0)
-    return U[nondominated_mask(U)]
+    # moocore drops the duplicates of a non-dominated row but its first, in the same pass: the rows np.unique and
+    # then the filter would keep, found without sorting all of F (np.unique was half the cost)
+    R = F[np.asarray(moocore.is_nondominated(F, keep_weakly=False), dtype=bool)]
+    if (R == 0).any():   # -0.0 and 0.0 are one value to both; which copy is kept could differ: np.unique's way
+        U = np.unique(F, axis=0)
+        return U[nondominated_mask(U)]
+    return R[np.lexsort(R.T[::-1])]
 
 
 @dataclass

@@ -495,3 +495,23 @@ def test_without_a_baseline_the_levels_are_compared_in_sorted_order(tmp_path):
                         baseline={"operators": "realvalued"}).read_text()
     assert "## The answer: does each operators level beat `realvalued`?" in text
     assert "`sbx_pm` against `realvalued`" in text
+
+
+def test_nondominated_unique_is_the_unique_rows_filtered_in_their_order():
+    """The same rows, bit for bit and in np.unique's order, as the definition: the unique rows of F, then the
+    non-dominated ones among them; on integer grids (ties, duplicates), continuous sets and sets holding 0 and -0."""
+    from puma_bench.indicators.pareto import nondominated_mask
+
+    rng = np.random.default_rng(3)
+    for trial in range(200):
+        n, m = int(rng.integers(1, 600)), int(rng.integers(2, 8))
+        F = rng.integers(0, 5, size=(n, m)).astype(float) + 1 if trial % 2 else rng.random((n, m))
+        if trial % 3 == 0:
+            F = np.vstack([F, F[rng.integers(0, n, n // 2)]])
+        if trial % 10 == 0:
+            F[: max(1, n // 4), 0] = -0.0 if trial % 20 else 0.0
+        U = np.unique(F, axis=0)
+        want = U[nondominated_mask(U)]
+        got = ind.nondominated_unique(F)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes(), trial
+    assert ind.nondominated_unique(np.zeros((0, 3))).shape == (0, 3)
