@@ -48,7 +48,6 @@ FORMAT = 1
 MIN_RUNS = 200
 # Tables kept in the cache folder, newest first (a study's is about the size of its runs' archives).
 KEEP = 8
-_SETTLED_NS = 2_000_000_000   # as results' in-process cache: file times tick coarsely right after a write
 _META = b"puma_bench.runs_table"
 
 # The modules whose code makes a Run from a folder: a change of any of them is another table.
@@ -91,7 +90,7 @@ def stamp(run_dir: Path) -> tuple[str, str, bool] | None:
     except OSError:
         return None
     newest = max([f[3] for f in ident[1]] + ([cfg.st_mtime_ns] if cfg is not None else []))
-    settled = newest < time.time_ns() - _SETTLED_NS
+    settled = newest < time.time_ns() - results.SETTLED_NS   # as results' in-process cache
     return json.dumps([ident, cfg_id]), hashlib.sha256(summary).hexdigest(), settled
 
 

@@ -290,7 +290,7 @@ def run_status(path: Path) -> tuple[str, str]:
 #: complete verifications made in this process, by the folder's file identities (see _status)
 _VERIFIED: dict[tuple, dict] = {}
 _VERIFIED_MAX = 100_000
-_SETTLED_NS = 2_000_000_000   # 2 s
+SETTLED_NS = 2_000_000_000   # 2 s
 
 
 def identity(run_dir: Path) -> tuple | None:
@@ -327,7 +327,7 @@ def _status_tables(run_dir: Path) -> tuple[str, str, dict | None, dict[str, pd.D
     run three times (the merge, the report, the jobs' table): a folder in which no file was added,
     removed, replaced (our writers rename: a new inode), resized or touched since it was verified
     complete is still the same bytes, so the second and third get the first's answer. Anything else
-    is verified in full again. Only folders whose newest file is older than :data:`_SETTLED_NS` are
+    is verified in full again. Only folders whose newest file is older than :data:`SETTLED_NS` are
     remembered: file times tick coarsely (a few ms), so a same-size rewrite in place right after a
     write could keep its time; one after the settling time cannot. (A file changed in place and then
     given back its old time on purpose, ``os.utime``, is not seen within the process that verified it.)"""
@@ -337,7 +337,7 @@ def _status_tables(run_dir: Path) -> tuple[str, str, dict | None, dict[str, pd.D
     if hit is not None:
         return "complete", "", json.loads(json.dumps(hit)), {}   # a copy: the caller may change it
     status, reason, summary, tables = _verify(run_dir)
-    settled = key is not None and all(f[3] < t0 - _SETTLED_NS for f in key[1])
+    settled = key is not None and all(f[3] < t0 - SETTLED_NS for f in key[1])
     if status == "complete" and settled and key == identity(run_dir):   # unchanged while read
         if len(_VERIFIED) >= _VERIFIED_MAX:
             _VERIFIED.clear()

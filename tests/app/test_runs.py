@@ -166,7 +166,7 @@ def test_a_verified_folder_is_verified_again_only_when_a_file_changes(tmp_path, 
     monkeypatch.setattr(results, "_verify", lambda d: calls.append(d) or verify(d))
     assert results.run_status(run) == ("complete", "")
     assert results.run_status(run) == ("complete", "") and len(calls) == 2   # just written: not settled, not kept
-    old = os.stat(run / "summary.json").st_mtime_ns - 10 * results._SETTLED_NS
+    old = os.stat(run / "summary.json").st_mtime_ns - 10 * results.SETTLED_NS
     for f in run.iterdir():
         if f.is_file():
             os.utime(f, ns=(old, old))
