@@ -51,7 +51,9 @@ def digest(key: Mapping[str, Any], sources: Sequence[Path]) -> str:
     return h.hexdigest()
 
 
-def _arrays_sha(arrays: Arrays) -> str:
+def arrays_sha(arrays: Arrays) -> str:
+    """SHA-256 (hex) of named arrays: each name, dtype, shape and bytes, in name order (also the report's runs
+    table's, :mod:`puma_bench.report.runs_table`)."""
     h = hashlib.sha256()
     for name in sorted(arrays):
         a = np.ascontiguousarray(arrays[name])
@@ -67,7 +69,7 @@ def _read(path: Path, name: str) -> Arrays | None:
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):   # absent, truncated, not an npz
         return None
     meta = arrays.pop("_meta", None)
-    if meta is None or meta.shape != (2,) or str(meta[0]) != name or str(meta[1]) != _arrays_sha(arrays):
+    if meta is None or meta.shape != (2,) or str(meta[0]) != name or str(meta[1]) != arrays_sha(arrays):
         return None
     return arrays
 
@@ -84,7 +86,7 @@ def cached_arrays(kind: str, key: Mapping[str, Any], sources: Sequence[Path], co
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with open(tmp, "wb") as fh:
-            np.savez(fh, _meta=np.array([name, _arrays_sha(arrays)]), **arrays)
+            np.savez(fh, _meta=np.array([name, arrays_sha(arrays)]), **arrays)
         os.replace(tmp, path)
     except OSError:   # a read-only home, a full disk: computed every time, nothing else changes
         try:

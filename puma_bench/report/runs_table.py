@@ -95,14 +95,9 @@ def stamp(run_dir: Path) -> tuple[str, str, bool] | None:
 
 
 def _sha(columns: dict[str, np.ndarray], scalars: dict[str, list]) -> str:
-    """SHA-256 of the table's arrays and of its per-run values (the summaries' text among them)."""
-    h = hashlib.sha256()
-    for name in sorted(columns):
-        a = np.ascontiguousarray(columns[name])
-        h.update(f"{name}:{a.dtype.str}:{a.shape}".encode())
-        h.update(a.tobytes())
-    h.update(json.dumps(scalars, sort_keys=True).encode())
-    return h.hexdigest()
+    """SHA-256 of the table's arrays (as the disk cache hashes its arrays) and of its per-run values (the
+    summaries' text among them)."""
+    return hashlib.sha256((disk_cache.arrays_sha(columns) + json.dumps(scalars, sort_keys=True)).encode()).hexdigest()
 
 
 def _read(path: Path, sweep: Path, code: str, Run: type) -> dict[str, tuple[str, str, object]]:
