@@ -77,10 +77,10 @@ def test_sweep_on_slurm_matches_the_basic_launcher_and_resumes(cluster, tmp_path
 
 def test_scancel_of_a_running_job_leaves_no_half_written_file(cluster, tmp_path):
     sweep = tmp_path / "cancel"
-    # job 0 is long (the victim: 1500 generations, long enough to be running when cancelled), job 1 short;
-    # tracking on: run.rrd is streamed into a temp file
-    # the whole run, the likeliest half-written file
-    args = ["--multirun", "experiment=smoke", "pop_size=40", "n_gen=1500,2", "seed=5", "print_every=10",
+    # job 0 is long (the victim: 1500 generations, long enough to be running when cancelled; of 4 individuals, so
+    # that its recomputation by the resume is short), job 1 short; tracking on: run.rrd is streamed into a temp
+    # file the whole run, the likeliest half-written file
+    args = ["--multirun", "experiment=smoke", "pop_size=4", "n_gen=1500,2", "seed=5", "print_every=10",
             f"hydra.sweep.dir={sweep}"]
     cmd = [sys.executable, "-m", "puma_bench", f"output_root={tmp_path / 'out'}", *args, *SLURM]
     app = subprocess.Popen(cmd, cwd=tmp_path, env=cluster, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

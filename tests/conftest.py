@@ -1,0 +1,34 @@
+"""The suite runs on two pytest-xdist workers, one test module per worker at a time (``addopts`` in
+pyproject.toml: ``-n 2 --dist loadfile``): many tests wait on a subprocess, a Slurm queue or a browser
+while the other worker computes. Modules are handed out in collection order (``--no-loadscope-reorder``),
+so the longest are collected first and the two workers end together (longest-processing-time first);
+a module's own tests keep their order, and its module-scoped fixtures (the Slurm cluster, the browser)
+are built once."""
+
+from __future__ import annotations
+
+# The longest modules, longest first (per-module wall time of a CI run, `--durations`); the rest follow in
+# their usual order. A module missing here only runs later; a name that no longer exists is ignored.
+LONGEST_FIRST = (
+    "tests/app/test_slurm.py",
+    "tests/run/test_reliability.py",
+    "tests/app/test_app.py",
+    "tests/report/test_report_study.py",
+    "tests/app/test_side_effects.py",
+    "tests/checks/test_validity.py",
+    "tests/tracking/test_browser.py",
+    "tests/report/test_report_manifest.py",
+    "tests/run/test_verify.py",
+    "tests/tracking/test_mlflow.py",
+    "tests/app/test_lockstep_sweep.py",
+    "tests/report/test_report.py",
+    "tests/report/test_report_suite.py",
+    "tests/core/test_threads.py",
+    "tests/app/test_hydra_idioms.py",
+    "tests/test_docs.py",
+)
+
+
+def pytest_collection_modifyitems(session, config, items) -> None:
+    rank = {path: i for i, path in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::", 1)[0], len(rank)))   # a stable sort
