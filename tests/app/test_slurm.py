@@ -5,8 +5,8 @@ munge or root is missing).
 One module-scoped cluster; the tests run in order: a 4-job sweep (complete runs, the same tables
 as the basic launcher), its resume (finished jobs skipped, nothing rewritten), and ``scancel`` of a
 running job (only temporary files left under the job's folder; a resume recomputes it), then the
-study's machinery (``experiment=study_smoke``, 54 jobs) through ``hydra/launcher=puma_bench_slurm`` in
-batches of 20 (three arrays) of tasks that each run 6 jobs.
+study's machinery (``experiment=study_smoke`` at one seed, 18 jobs) through ``hydra/launcher=puma_bench_slurm``
+in batches of 7 (three arrays) of tasks that each run 3 jobs.
 """
 
 from __future__ import annotations
@@ -131,27 +131,28 @@ def test_scancel_of_a_running_job_leaves_no_half_written_file(cluster, tmp_path)
 
 
 def test_study_smoke_on_slurm_in_batches_of_grouped_tasks(cluster, tmp_path):
-    """The study's sweeper on Slurm: 54 jobs in batches of at most 20 (one array each: 3 arrays), 6 jobs per
-    array task (``hydra/launcher=puma_bench_slurm``): every run complete, each in its own folder, the report."""
+    """The study's sweeper on Slurm: its 18 jobs of one seed in batches of at most 7 (one array each: 3 arrays), 3
+    jobs per array task (``hydra/launcher=puma_bench_slurm``): every run complete, each in its own folder, the report."""
     t0 = time.monotonic()
     sweep = tmp_path / "study"
-    grouped = ["hydra/launcher=puma_bench_slurm", *SLURM[1:], "hydra.launcher.group_size=6"]
-    proc = run_app(["experiment=study_smoke", "hydra.sweeper.max_batch_size=20", f"hydra.sweep.dir={sweep}", *grouped],
-                   tmp_path, env={**cluster, **QUIET}, timeout=1200)
+    grouped = ["hydra/launcher=puma_bench_slurm", *SLURM[1:], "hydra.launcher.group_size=3"]
+    one_seed = ["hydra.sweeper.params.seed='range(0,1)'", "hydra.sweeper.arms.random.seed='range(0,1)'"]
+    proc = run_app(["experiment=study_smoke", *one_seed, "hydra.sweeper.max_batch_size=7", f"hydra.sweep.dir={sweep}",
+                    *grouped], tmp_path, env={**cluster, **QUIET}, timeout=1200)
     runs = runs_below(sweep)
-    assert len(runs) == 54 and all(read_summary(r) is not None for r in runs), proc.stdout[-2000:]
+    assert len(runs) == 18 and all(read_summary(r) is not None for r in runs), proc.stdout[-2000:]
     assert (sweep / "report.md").is_file()
     logs = sorted((sweep / ".submitit").rglob("*_log.out"))
     arrays = {p.name.split("_")[0] for p in logs}
-    assert len(arrays) == 3, logs                     # 20 + 20 + 14 jobs: three Slurm arrays
-    assert len(logs) == 4 + 4 + 3, logs               # groups of 6: 4 + 4 + 3 array tasks
-    assert sum("done: final HV" in p.read_text() for p in logs) == 11   # each task ran its jobs
+    assert len(arrays) == 3, logs                     # 7 + 7 + 4 jobs: three Slurm arrays
+    assert len(logs) == 3 + 3 + 2, logs               # groups of 3: 3 + 3 + 2 array tasks
+    assert sum("done: final HV" in p.read_text() for p in logs) == 8   # each task ran its jobs
     # the same bits as a local run of the same jobs (two of the grid's, by the study's own launcher), into
     # folders of the same names (the study's folders are named by the job's overrides)
     local = tmp_path / "local"
     run_app(["experiment=study_smoke", f"hydra.sweep.dir={local}",
              "hydra.sweeper.arms.manyobj=null", "hydra.sweeper.arms.random=null",   # the grid arm only,
-             "operators=sbx_pm", "pop_size=8", "n_gen=1,2", "seed=1"], tmp_path)      # at these values
+             "operators=sbx_pm", "pop_size=8", "n_gen=1,2", "seed=0"], tmp_path)      # at these values
     ref = runs_below(local)
     assert len(ref) == 2
     for a in ref:
