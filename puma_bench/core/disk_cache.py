@@ -11,7 +11,9 @@ dispatches to here (:mod:`puma_bench.core.cpu_target`), so a change of any of th
 the result is the same bits as computed. A file is trusted only if it holds that name and the SHA-256 of
 its own arrays; otherwise it is computed again (and the file replaced: the folder is ours). It is
 written to a temporary name and renamed, so processes that race write the same bytes and a reader never
-sees half a file. A folder that cannot be written only means computing every time.
+sees half a file. A folder that cannot be written only means computing every time. Each folder keeps the
+:data:`KEEP` files used last (a file read is marked used; a write drops the rest), so that a code change, which
+names every result anew, leaves no growing pile of files behind.
 """
 
 from __future__ import annotations
@@ -27,6 +29,10 @@ from typing import Any
 import numpy as np
 
 Arrays = dict[str, np.ndarray]
+
+# Files kept per folder: the base region of each (robot, scenario) margins a user runs, the validity section of each
+# problem, with room for several code versions (a file is tens of kB).
+KEEP = 64
 
 
 def cache_root() -> Path:
@@ -80,6 +86,7 @@ def cached_arrays(kind: str, key: Mapping[str, Any], sources: Sequence[Path], co
     path = cache_root() / kind / f"{name}.npz"
     found = _read(path, name)
     if found is not None:
+        mark_used(path)
         return found
     arrays = {k: np.asarray(v) for k, v in compute().items()}
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")   # a name only this process makes
@@ -88,9 +95,31 @@ def cached_arrays(kind: str, key: Mapping[str, Any], sources: Sequence[Path], co
         with open(tmp, "wb") as fh:
             np.savez(fh, _meta=np.array([name, arrays_sha(arrays)]), **arrays)
         os.replace(tmp, path)
+        prune(path.parent, ".npz", KEEP)
     except OSError:   # a read-only home, a full disk: computed every time, nothing else changes
         try:
             tmp.unlink(missing_ok=True)
         except OSError:
             pass
     return arrays
+
+
+def mark_used(path: Path) -> None:
+    """Mark a file used now (its mtime: what :func:`prune` keeps by)."""
+    try:
+        os.utime(path)
+    except OSError:   # a read-only cache: nothing is pruned there either
+        pass
+
+
+def prune(folder: Path, suffix: str, keep: int) -> None:
+    """Keep the ``keep`` files of ``folder`` used last, of those named as this cache names them (a SHA-256 in hex
+    and ``suffix``); never another file (also the runs table's folder, :mod:`puma_bench.report.runs_table`)."""
+    ours = [p for p in folder.glob(f"*{suffix}")
+            if len(p.name) == 64 + len(suffix) and all(c in "0123456789abcdef" for c in p.name[:64])]
+    try:
+        ours.sort(key=lambda p: p.stat().st_mtime_ns, reverse=True)
+        for p in ours[keep:]:
+            p.unlink(missing_ok=True)
+    except OSError:   # another process pruned the same file first, or the folder is read-only
+        pass

@@ -22,7 +22,7 @@ ignored and replaced.
 
 Where. Not in the sweep folder (its files are Hydra's and the runs'): ``<cache_root>/runs_table/<SHA-256 of
 the sweep folder's path>.parquet`` (:func:`puma_bench.core.disk_cache.cache_root`; ``PUMA_BENCH_CACHE_DIR``),
-only for sweeps of at least :data:`MIN_RUNS` runs, the newest :data:`KEEP` tables kept. A folder that cannot
+only for sweeps of at least :data:`MIN_RUNS` runs, the :data:`KEEP` tables used last kept. A folder that cannot
 be written only means loading every run each time.
 """
 
@@ -46,7 +46,7 @@ from puma_bench.run import results
 FORMAT = 1
 # Below this many runs a sweep loads in a few seconds (about 15 ms a run): a table would only add files.
 MIN_RUNS = 200
-# Tables kept in the cache folder, newest first (a study's is about the size of its runs' archives).
+# Tables kept in the cache folder, those used last (a study's is about the size of its runs' archives).
 KEEP = 8
 _META = b"puma_bench.runs_table"
 
@@ -118,6 +118,7 @@ def _read(path: Path, sweep: Path, code: str, Run: type) -> dict[str, tuple[str,
         scalars = {name: c.to_pylist() for name, c in cols.items() if not pa.types.is_large_list(c.type)}
         if _sha(flat, scalars) != meta.get("sha256"):
             return {}
+        disk_cache.mark_used(path)   # a table read is kept before the ones not read since
         return _runs(sweep, Run, flat, offsets, scalars)
     except Exception:   # noqa: BLE001 - a table of ours that does not hold what it should: not used
         return {}
@@ -198,18 +199,7 @@ def _write(path: Path, sweep: Path, code: str, entries: list[tuple]) -> None:
     meta = {"sweep": str(sweep), "code": code, "format": FORMAT, "sha256": _sha(flat, scalars)}
     table = table.replace_schema_metadata({_META: json.dumps(meta).encode()})
     results.write_atomic(path, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
-    _prune(path.parent)
-
-
-def _prune(folder: Path) -> None:
-    """Keep the newest :data:`KEEP` tables of the folder (ours: only tables named as we name them)."""
-    tables = [p for p in folder.glob("*.parquet") if len(p.stem) == 64]
-    try:
-        tables.sort(key=lambda p: p.stat().st_mtime_ns, reverse=True)
-        for p in tables[KEEP:]:
-            p.unlink(missing_ok=True)
-    except OSError:
-        pass
+    disk_cache.prune(path.parent, ".parquet", KEEP)
 
 
 def load(dirs: Sequence[Path], load_one: Callable[[Path], object], Run: type, min_runs: int = MIN_RUNS) -> list:

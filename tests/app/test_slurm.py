@@ -131,8 +131,9 @@ def test_scancel_of_a_running_job_leaves_no_half_written_file(cluster, tmp_path)
 
 
 def test_study_smoke_on_slurm_in_batches_of_grouped_tasks(cluster, tmp_path):
-    """The study's sweeper on Slurm: its 18 jobs of one seed in batches of at most 7 (one array each: 3 arrays), 3
-    jobs per array task (``hydra/launcher=puma_bench_slurm``): every run complete, each in its own folder, the report."""
+    """The study's sweeper on Slurm: its 18 jobs of one seed in batches of at most 7 (one array each: 3 arrays),
+    3 jobs per array task (``hydra/launcher=puma_bench_slurm``): every run complete, each in its own folder, the
+    report."""
     t0 = time.monotonic()
     sweep = tmp_path / "study"
     grouped = ["hydra/launcher=puma_bench_slurm", *SLURM[1:], "hydra.launcher.group_size=3"]

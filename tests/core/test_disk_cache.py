@@ -4,6 +4,8 @@ folder cannot be written. The real user: the stable gain space's base region."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -65,6 +67,27 @@ def test_an_altered_file_is_computed_again(root, tmp_path, damage):
     assert len(calls) == 2 and np.array_equal(out["x"], [1.0, 2.0])
     again = disk_cache.cached_arrays("kind", {}, [src], compute)  # the file was replaced by a good one
     assert len(calls) == 2 and np.array_equal(again["x"], [1.0, 2.0])
+
+
+def test_a_folder_keeps_the_files_used_last_and_never_touches_another(root, tmp_path, monkeypatch):
+    monkeypatch.setattr(disk_cache, "KEEP", 3)
+    src = tmp_path / "src.py"
+    src.write_text("x = 1\n")
+    (root / "kind").mkdir(parents=True)
+    mine = {"notes.txt": b"mine", f"{'a' * 64}.txt": b"mine too", f"{'g' * 64}.npz": b"not a hex name"}
+    for name, data in mine.items():
+        (root / "kind" / name).write_bytes(data)
+    compute, calls = _counting([1.0])
+    for k in range(3):
+        disk_cache.cached_arrays("kind", {"k": k}, [src], compute)
+    first = disk_cache.digest({"k": 0}, [src]) + ".npz"
+    os.utime(root / "kind" / first, ns=(1, 1))                  # written long ago ...
+    disk_cache.cached_arrays("kind", {"k": 0}, [src], compute)    # ... and used now: kept
+    assert len(calls) == 3
+    disk_cache.cached_arrays("kind", {"k": 3}, [src], compute)    # a fourth: the one used longest ago goes
+    kept = {p.name for p in (root / "kind").glob("*.npz")} - set(mine)
+    assert kept == {disk_cache.digest({"k": k}, [src]) + ".npz" for k in (0, 2, 3)}
+    assert {name: (root / "kind" / name).read_bytes() for name in mine} == mine
 
 
 def test_a_folder_that_cannot_be_written_only_computes(tmp_path, monkeypatch):
