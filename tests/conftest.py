@@ -3,7 +3,7 @@ pyproject.toml: ``-n 2 --dist loadfile``): many tests wait on a subprocess, a Sl
 while the other worker computes. Modules are handed out in collection order (``--no-loadscope-reorder``),
 so the longest are collected first and the two workers end together (longest-processing-time first);
 a module's own tests keep their order, and its module-scoped fixtures (the Slurm cluster, the browser)
-are built once."""
+are built once. ``-n 0`` runs every test in this process instead (a debugger, ``-x`` on one test)."""
 
 from __future__ import annotations
 
