@@ -7,25 +7,25 @@ are built once. ``-n 0`` runs every test in this process instead (a debugger, ``
 
 from __future__ import annotations
 
-# The longest modules, longest first (per-module wall time of a CI run, `--durations`); the rest follow in
+# The longest modules, longest first (the sum of each module's `--durations=0` times in a CI run); the rest follow in
 # their usual order. A module missing here only runs later; a name that no longer exists is ignored.
 LONGEST_FIRST = (
-    "tests/app/test_slurm.py",
     "tests/run/test_reliability.py",
     "tests/app/test_app.py",
+    "tests/app/test_slurm.py",
+    "tests/checks/test_validity.py",
     "tests/report/test_report_study.py",
     "tests/app/test_side_effects.py",
-    "tests/checks/test_validity.py",
-    "tests/tracking/test_browser.py",
     "tests/report/test_report_manifest.py",
-    "tests/run/test_verify.py",
-    "tests/tracking/test_mlflow.py",
     "tests/app/test_lockstep_sweep.py",
+    "tests/tracking/test_browser.py",
+    "tests/run/test_verify.py",
     "tests/report/test_report.py",
+    "tests/app/test_runs.py",
+    "tests/tracking/test_mlflow.py",
     "tests/report/test_report_suite.py",
     "tests/core/test_threads.py",
     "tests/app/test_hydra_idioms.py",
-    "tests/test_docs.py",
 )
 
 

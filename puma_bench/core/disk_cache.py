@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -115,8 +116,7 @@ def mark_used(path: Path) -> None:
 def prune(folder: Path, suffix: str, keep: int) -> None:
     """Keep the ``keep`` files of ``folder`` used last, of those named as this cache names them (a SHA-256 in hex
     and ``suffix``); never another file (also the runs table's folder, :mod:`puma_bench.report.runs_table`)."""
-    ours = [p for p in folder.glob(f"*{suffix}")
-            if len(p.name) == 64 + len(suffix) and all(c in "0123456789abcdef" for c in p.name[:64])]
+    ours = [p for p in folder.glob(f"*{suffix}") if re.fullmatch("[0-9a-f]{64}", p.name.removesuffix(suffix))]
     try:
         ours.sort(key=lambda p: p.stat().st_mtime_ns, reverse=True)
         for p in ours[keep:]:
