@@ -20,13 +20,14 @@ attribute, not pickled.
 
 from __future__ import annotations
 
-import copy
 from typing import Any
 
 from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import Override, OverrideType, ValueType
 from omegaconf import DictConfig, OmegaConf, open_dict
+
+from .config_copy import frozen, thawed
 
 # Top-level scalars of conf/config.yaml that no config group or interpolation selects on: setting
 # them after the compose is what Hydra's own command-line override does (it is applied last).
@@ -41,7 +42,7 @@ def _plain(o: Override) -> bool:
 class ComposeOnceLoader(ConfigLoaderImpl):
     """Hydra's config loader; sweep configs differing only in :data:`PLAIN_KEYS` values composed once."""
 
-    _templates: dict[tuple, DictConfig] = {}
+    _templates: dict[tuple, bytes | DictConfig] = {}
     _parser: OverridesParser | None = None
 
     def load_sweep_config(self, master_config: DictConfig, sweep_overrides: list[str]) -> DictConfig:
@@ -58,9 +59,9 @@ class ComposeOnceLoader(ConfigLoaderImpl):
         template = cls._templates.get(key)
         if template is None:
             cfg = super().load_sweep_config(master_config, sweep_overrides)
-            cls._templates[key] = copy.deepcopy(cfg)
+            cls._templates[key] = frozen(cfg)   # pickled: a job's copy in 3 ms, not 20 (config_copy)
             return cfg
-        cfg = copy.deepcopy(template)
+        cfg = thawed(template)
         with open_dict(cfg):
             for name, o in plain.items():
                 cfg[name] = o.value()

@@ -1,6 +1,6 @@
 """A worker's jobs run as one batch: the jobs are prepared one after another through Hydra, as every launcher
-runs them (config, folder, ``.hydra/``, job logging), then run together in lockstep
-(:mod:`puma_bench.run.lockstep`: one thread per run, one kernel call per round of their candidates).
+runs them (config, folder, ``.hydra/``, job logging; :func:`puma_bench.app.lean_job.run_job`), then run together
+in lockstep (:mod:`puma_bench.run.lockstep`: one thread per run, one kernel call per round of their candidates).
 
 While :func:`gather` is active, the app's task (:func:`puma_bench.app.cli._task`) does not run its job: it
 locks the run folder, prepares the job and hands it to the :class:`Gathering`, which returns a

@@ -14,7 +14,8 @@ Why not Hydra's launchers as they are:
 Here the parent forks ``n_jobs`` workers, which inherit its imports (Hydra, the app, the composed
 configs) and import the run's modules side by side; a serial kernel that is not in numba's cache
 yet is compiled once, in the parent, before the fork, saying so first. Each worker runs whole jobs through Hydra's
-``run_job``, exactly as the basic launcher does (same configs, same job numbers, same folders), one
+``run_job``, exactly as the basic launcher does (same configs, same job numbers, same folders; the jobs of a
+lockstep group through :func:`puma_bench.app.lean_job.run_job`, the same steps without its config copies), one
 evaluator thread each when the workers fill the cores (``puma_bench.core.threads``). A batch of one job,
 or ``n_jobs: 1``, runs in this process like the basic launcher. The kernel's results do not depend
 on the thread count, so a sweep's tables are the same bits under every launcher
@@ -51,7 +52,7 @@ from omegaconf import DictConfig, open_dict
 from puma_bench.core.lifecycle import die_with_parent, fork_blocker
 from puma_bench.core.threads import JOBS_AT_ONCE, available_cores, threads_per_job  # JOBS_AT_ONCE: read in a worker
 
-from . import gathering
+from . import gathering, lean_job
 from .console import say
 
 log = logging.getLogger(__name__)
@@ -148,16 +149,18 @@ class PoolLauncher(Launcher):
     def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
         self.config, self.hydra_context, self.task_function = config, hydra_context, task_function
 
-    def run_one(self, idx: int, overrides: Sequence[str]) -> JobReturn:
-        """One job, as Hydra's basic launcher runs it (same config, job id and number, folders)."""
+    def run_one(self, idx: int, overrides: Sequence[str], lean: bool = False) -> JobReturn:
+        """One job, as Hydra's basic launcher runs it (same config, job id and number, folders); ``lean``: through
+        :func:`puma_bench.app.lean_job.run_job` (a lockstep group's jobs), else Hydra's ``run_job``."""
         assert self.config is not None and self.hydra_context is not None and self.task_function is not None
         sweep_config = self.hydra_context.config_loader.load_sweep_config(self.config, list(overrides))
         with open_dict(sweep_config):
             sweep_config.hydra.job.id = idx
             sweep_config.hydra.job.num = idx
         HydraConfig.instance().set_config(sweep_config)
-        ret = run_job(hydra_context=self.hydra_context, task_function=self.task_function, config=sweep_config,
-                      job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
+        runner = lean_job.run_job if lean else run_job
+        ret = runner(hydra_context=self.hydra_context, task_function=self.task_function, config=sweep_config,
+                     job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         return ret
 
@@ -170,7 +173,7 @@ class PoolLauncher(Launcher):
         with gathering.gather() as jobs:
             for i, o in enumerate(overrides):
                 try:
-                    rets.append(self.run_one(idx + i, o))
+                    rets.append(self.run_one(idx + i, o, lean=True))
                 except SystemExit as exc:
                     stop = _Exit(exc.code)
                     break

@@ -38,6 +38,13 @@ def _versions(packages: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
 CODE_PATHS = ("puma_bench", "conf", "hydra_plugins", "pyproject.toml")
 
 
+@functools.lru_cache(maxsize=1)
+def code_commit() -> str | None:
+    """:func:`git_commit` of this package, once per process, as the code a process runs is the code it imported
+    (a ``git`` subprocess per run cost 5-10 ms, paid by every run of a sweep otherwise)."""
+    return git_commit()
+
+
 def git_commit(where: Path | None = None, *, mark_dirty: bool = False) -> str | None:
     """HEAD of the checkout holding ``where`` (default: this package), None outside a git checkout or
     without git; ``mark_dirty`` appends " (with uncommitted changes)" when tracked files of the code

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from puma_bench.core import cpu_target, schema
-from puma_bench.core.provenance import git_commit, package_versions
+from puma_bench.core.provenance import code_commit, package_versions
 from puma_bench.indicators.hypervolume import hypervolume
 from puma_bench.indicators.metrics import Archive, best_compromise
 from puma_bench.indicators.pareto import nondominated_ranks
@@ -186,7 +186,7 @@ def write_run(run_dir: Path, scenario: Scenario, robot: str, res: RunResult, obs
         "n_diverged_total": int(sum(r["n_diverged"] for r in observer.rows)),
         "best_compromise": {"gains": dict(zip(var, map(float, res.X[best]))),
                             "iae": dict(zip(obj, map(float, res.F[best])))},
-        "versions": package_versions(), "git_commit": git_commit(), "command": "",
+        "versions": package_versions(), "git_commit": code_commit(), "command": "",
         "platform": platform.platform(), "cpu_target": cpu_target.describe(),
         **fields,
     }

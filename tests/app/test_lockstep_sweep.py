@@ -31,6 +31,9 @@ def test_lockstep_groups_give_the_bits_of_one_job_after_another(tmp_path):
     for runs in (grouped, pooled, single):
         for a, b in zip(runs, basic):
             assert a.name.split(",")[:2] == b.name.split(",")[:2] and compare_runs(a, b, 6) == [], a
+    for a, b in zip(pooled, single):   # a group's .hydra/ files (puma_bench.app.lean_job) are Hydra's run_job's
+        for name in ("config.yaml", "overrides.yaml"):
+            assert (a / ".hydra" / name).read_bytes() == (b / ".hydra" / name).read_bytes(), (a, name)
     for k, run in enumerate(grouped):                      # its own recording and its own lines
         assert (run / "run.rrd").stat().st_size > 0
         log = (run / "puma_bench.log").read_text()

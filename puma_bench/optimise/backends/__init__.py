@@ -9,6 +9,8 @@ and ship its config: docs/backend.md. A back end's library is imported only when
 
 from __future__ import annotations
 
+import functools
+import sys
 from importlib import metadata
 
 GROUP = "puma_bench.backends"
@@ -24,6 +26,13 @@ _BUILTIN = {
 
 
 def _entry_points() -> dict[str, metadata.EntryPoint]:
+    return dict(_scan(tuple(sys.path)))
+
+
+@functools.lru_cache(maxsize=4)
+def _scan(path: tuple[str, ...]) -> tuple[tuple[str, metadata.EntryPoint], ...]:
+    # once per search path: reading every distribution's metadata took 11-16 ms, paid by every run of a
+    # sweep (a study cell's run is 60-200 ms); the installed distributions are what ``sys.path`` shows
     found: dict[str, metadata.EntryPoint] = {}
     for ep in metadata.entry_points(group=GROUP):
         other = found.get(ep.name)
@@ -34,7 +43,7 @@ def _entry_points() -> dict[str, metadata.EntryPoint]:
     if not any(ep.value.startswith("puma_bench.") for ep in found.values()):
         for name, value in _BUILTIN.items():
             found.setdefault(name, metadata.EntryPoint(name, value, GROUP))
-    return found
+    return tuple(found.items())
 
 
 def available_backends() -> tuple[str, ...]:
