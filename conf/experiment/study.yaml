@@ -20,11 +20,11 @@
 # The report's design section recomputes both from the family it tested.
 #
 # Budget, measured on this 2-core machine (AMD EPYC, AVX2): `python -m puma_bench experiment=study` from an
-# empty folder ran the 5,986 runs and 5,732,544 evaluations below in 92 min 59 s wall on a quiet machine (runs
-# 75 min, validity of the 5 problems and the report 18 min, of it 480 s the report's statistics; after the
-# reading and the Monte Carlo HV were cut, `python -m puma_bench.study` on that folder takes 503 s, and 258 s
-# again, from the sweep's table with the validity sections kept: docs/results.md); the kernel
-# alone beside it needs 42 min 28 s for them (its last line: 46 % of the wall; docs/speed.md). Evaluations per run:
+# empty folder ran the 5,986 runs and 5,732,544 evaluations below in 68 min 51 s wall on a quiet machine (runs
+# 57.5 min, in lockstep groups prepared by puma_bench.app.lean_job; validity of the 5 problems and the report
+# 11.4 min, of it 417 s the report's indicators and statistics and 157 s reading the runs); the kernel alone
+# beside it needs 47 min 00 s for them (its last line: 68 % of the wall; the issue's bar is 75 %; docs/speed.md).
+# The study before it: 92 min 59 s, 46 %. Evaluations per run:
 # pop_size x (n_gen + 1).
 #   grid     3 families x 73 seeds x sum(pop) x sum(n_gen + 1) = 219 x 120 x 124 = 3,258,720
 #   random   73 seeds x 14,880                                                  = 1,086,240
